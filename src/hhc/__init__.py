@@ -1,0 +1,3 @@
+"""hhc: combine harvester header height control."""
+
+__version__ = "0.1.0"
