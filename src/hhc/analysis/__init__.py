@@ -1,0 +1,1 @@
+"""Analysis: modes, frequency responses with exact delay, stability, margins, limits."""

@@ -1,0 +1,315 @@
+"""The fundamental-limits study of Section IV: plant modes, root locus, sensitivity,
+bandwidth, margins and stability for the paper's four controller cases.
+
+Every loop is C(s) A(s) P(s), with P the plant (cylinder velocity -> header height), A
+the actuator path from velocity command to cylinder velocity (the exact 0.3 s delay of
+Eq. 23, optionally with the valve of Eq. 22), and C the controller.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import control
+import numpy as np
+
+from hhc import paper
+from hhc.analysis.bode_integral import BodeIntegral, bode_sensitivity_integral
+from hhc.analysis.frequency import (
+    SensitivityResponse,
+    bandwidth_hz,
+    peak_sensitivity,
+    sensitivity_response,
+)
+from hhc.analysis.margins import margins
+from hhc.analysis.modes import Mode, transmission_modes
+from hhc.analysis.root_locus import RootLocus, root_locus
+from hhc.analysis.stability import stability
+from hhc.controllers.pid import PI_EQ30, PI_EQ31, PID
+from hhc.models.delayed import DelayedTF
+from hhc.models.hydraulics import ActuatorKind, velocity_command_path
+from hhc.models.linearized import linearized_plant
+from hhc.models.published import published_plant
+from hhc.params.machine import MachineParams
+
+__all__ = [
+    "PlantKind",
+    "PLANT_KINDS",
+    "plant_tf",
+    "LimitsCase",
+    "LoopReport",
+    "analyze_loop",
+    "paper_cases",
+    "LimitsStudy",
+    "limits_study",
+]
+
+PlantKind = Literal["published", "linearized"]
+PLANT_KINDS: tuple[str, ...] = ("published", "linearized")
+
+
+def plant_tf(kind: str = "published", params: MachineParams | None = None) -> control.TransferFunction:
+    """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
+
+    ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
+    to its minimal (order 5) transfer function.
+    """
+    params = params or MachineParams()
+    if kind == "published":
+        return published_plant()
+    if kind == "linearized":
+        full = control.tf(linearized_plant(params))
+        return control.tf(control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h")
+    raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
+
+
+@dataclass(frozen=True)
+class LimitsCase:
+    """A controller case of Section IV: a PID and the actuator delay it runs with."""
+
+    name: str
+    controller: PID
+    delay_s: float
+    paper: dict[str, Any] = field(default_factory=dict)
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class LoopReport:
+    """Everything Section IV reads off one loop, the delay exact.
+
+    Bandwidth is the first frequency at which |S| reaches 1 (``bandwidth_hz``) or
+    1/sqrt(2) (``bandwidth_3db_hz``). Margins of an unstable loop are shown but are not
+    stability margins; its delay margin is ``nan``.
+    """
+
+    name: str
+    kp: float
+    ki: float
+    delay_s: float
+    stable: bool
+    rhp_poles: int
+    pade_rhp_poles: int
+    rightmost_pole: complex
+    bandwidth_hz: float
+    bandwidth_3db_hz: float
+    ms: float
+    ms_frequency_hz: float
+    gain_margin: float
+    phase_margin_deg: float
+    gain_crossover_hz: float
+    delay_margin_s: float
+    bode_integral: BodeIntegral | None
+    sensitivity: SensitivityResponse
+    paper: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary; infinite or undefined values become ``None``."""
+        out = {
+            "name": self.name,
+            "kp": self.kp,
+            "ki": self.ki,
+            "delay_s": self.delay_s,
+            "stable": self.stable,
+            "rhp_closed_loop_poles": self.rhp_poles,
+            "pade_rhp_closed_loop_poles": self.pade_rhp_poles,
+            "rightmost_pole": {"re": self.rightmost_pole.real, "im": self.rightmost_pole.imag},
+            "bandwidth_hz": _finite_or_none(self.bandwidth_hz),
+            "bandwidth_3db_hz": _finite_or_none(self.bandwidth_3db_hz),
+            "ms": _finite_or_none(self.ms),
+            "ms_frequency_hz": _finite_or_none(self.ms_frequency_hz),
+            "gain_margin": _finite_or_none(self.gain_margin),
+            "phase_margin_deg": _finite_or_none(self.phase_margin_deg),
+            "gain_crossover_hz": _finite_or_none(self.gain_crossover_hz),
+            "delay_margin_s": _finite_or_none(self.delay_margin_s),
+        }
+        if self.bode_integral is not None:
+            out["bode_integral"] = {
+                "value": self.bode_integral.value,
+                "theory": self.bode_integral.theory,
+                "reduction_area": self.bode_integral.reduction_area,
+                "amplification_area": self.bode_integral.amplification_area,
+            }
+        return out
+
+
+def analyze_loop(
+    plant: control.TransferFunction | control.StateSpace,
+    controller: PID,
+    actuator: DelayedTF,
+    name: str = "loop",
+    paper_values: dict[str, Any] | None = None,
+) -> LoopReport:
+    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``."""
+    loop = actuator * controller.tf() * control.tf(plant)
+    stab = stability(loop)
+    mar = margins(loop)
+    ms, ms_f = peak_sensitivity(loop)
+    return LoopReport(
+        name=name,
+        kp=controller.kp,
+        ki=controller.ki,
+        delay_s=loop.delay_s,
+        stable=stab.stable,
+        rhp_poles=stab.rhp_poles,
+        pade_rhp_poles=stab.pade_rhp_poles,
+        rightmost_pole=stab.rightmost_pole,
+        bandwidth_hz=bandwidth_hz(loop, "S=0dB"),
+        bandwidth_3db_hz=bandwidth_hz(loop, "S=-3dB"),
+        ms=ms,
+        ms_frequency_hz=ms_f,
+        gain_margin=mar.gain_margin,
+        phase_margin_deg=mar.phase_margin_deg,
+        gain_crossover_hz=mar.gain_crossover_hz,
+        delay_margin_s=mar.delay_margin_s if stab.stable else float("nan"),
+        bode_integral=bode_sensitivity_integral(loop) if stab.stable else None,
+        sensitivity=sensitivity_response(loop, label=name),
+        paper=dict(paper_values or {}),
+    )
+
+
+def paper_cases(params: MachineParams) -> list[LimitsCase]:
+    """The four cases of Section IV; the delayed ones use the machine's delay T."""
+    t = params.delay_s
+    return [
+        LimitsCase(
+            "P-0.284-nodelay",
+            PID(paper.FIG10_KP[0]),
+            0.0,
+            {"bandwidth_hz": f"~{paper.TEXT_P_BANDWIDTH_HZ} (read off Fig. 11)", "stable": "yes (Fig. 10)"},
+        ),
+        LimitsCase(
+            f"PI-eq30-delay{t:g}",
+            PI_EQ30,
+            t,
+            {"bandwidth_hz": f"{paper.TEXT_PI_DELAY_BANDWIDTH_HZ} (Sec. IV-C, Fig. 12)", "stable": "yes (case 3 of Fig. 15)"},
+        ),
+        LimitsCase(
+            f"PI-eq31-delay{t:g}",
+            PI_EQ31,
+            t,
+            {"stable": "no (implied: Sec. V falls back to Eq. 30 'to ensure stability')"},
+        ),
+        LimitsCase("PI-eq31-nodelay", PI_EQ31, 0.0, {"stable": "yes (cases 1-2 of Fig. 15)"}),
+    ]
+
+
+@dataclass(frozen=True)
+class LimitsStudy:
+    """The result of :func:`limits_study`: modes, root locus and the four loop reports."""
+
+    machine: MachineParams
+    plant_kind: str
+    actuator_kind: str
+    plant: control.TransferFunction
+    poles: list[Mode]
+    zeros: list[Mode]
+    hf_gain: float
+    root_locus: RootLocus
+    cases: list[LoopReport]
+
+    def case(self, prefix: str) -> LoopReport:
+        """The first case whose name starts with ``prefix``."""
+        return next(c for c in self.cases if c.name.startswith(prefix))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "machine": self.machine.name,
+            "plant": self.plant_kind,
+            "actuator": self.actuator_kind,
+            "hf_gain": self.hf_gain,
+            "poles": [m.to_dict() for m in self.poles],
+            "zeros": [m.to_dict() for m in self.zeros],
+            "cases": [c.to_dict() for c in self.cases],
+            "definitions": DEFINITIONS,
+        }
+
+    def table_rows(self) -> list[tuple[str, str, str, str]]:
+        """(quantity, hhc, paper, definition) rows for the ``hhc limits`` table."""
+        rows: list[tuple[str, str, str, str]] = []
+        for label, found, published in (
+            ("pole", self.poles, paper.TEXT_POLES),
+            ("zero", self.zeros, paper.TEXT_ZEROS),
+        ):
+            for i, m in enumerate(found):
+                ref = published[i] if i < len(published) else None
+                rows.append(
+                    (
+                        f"{label} {i + 1}",
+                        f"{m.wn_hz:.3f} Hz, zeta {m.zeta:.4f}",
+                        f"{ref[0]} Hz, zeta {ref[1]} (Sec. IV-B)" if ref else "-",
+                        "|s|/2pi, -Re(s)/|s|",
+                    )
+                )
+        rows.append(("high-frequency gain", f"{self.hf_gain:.4f}", f"{paper.EQ20_GAIN} (Eq. 20)", "lim s P(s), s -> inf"))
+        for c in self.cases:
+            p = c.paper
+            stab = "stable" if c.stable else f"UNSTABLE ({c.rhp_poles} RHP poles)"
+            rows += [
+                (f"{c.name}: stability", stab + ("" if c.rhp_poles == c.pade_rhp_poles else " (Pade disagrees)"), p.get("stable", "-"), DEFINITIONS["stable"]),
+                (f"{c.name}: bandwidth", _fmt(c.bandwidth_hz, "Hz"), p.get("bandwidth_hz", "-"), DEFINITIONS["bandwidth_hz"]),
+                (f"{c.name}: -3 dB bandwidth", _fmt(c.bandwidth_3db_hz, "Hz"), "-", DEFINITIONS["bandwidth_3db_hz"]),
+                (f"{c.name}: Ms", f"{c.ms:.3f} at {c.ms_frequency_hz:.3f} Hz", "-", DEFINITIONS["ms"]),
+                (f"{c.name}: gain margin", _fmt(c.gain_margin, ""), "-", DEFINITIONS["gain_margin"]),
+                (f"{c.name}: phase margin", _fmt(c.phase_margin_deg, "deg"), "-", DEFINITIONS["phase_margin_deg"]),
+                (f"{c.name}: delay margin", _fmt(c.delay_margin_s, "s"), "-", DEFINITIONS["delay_margin_s"]),
+            ]
+        return rows
+
+
+def _fmt(x: float, unit: str) -> str:
+    if math.isnan(x):
+        return "undefined"
+    if math.isinf(x):
+        return "inf"
+    return f"{x:.3f} {unit}".strip()
+
+
+DEFINITIONS = {
+    "stable": "Nyquist count on the exact delay; Pade(10) agrees",
+    "bandwidth_hz": "first f where |S| reaches 0 dB",
+    "bandwidth_3db_hz": "first f where |S| reaches -3 dB",
+    "ms": "max |S(jw)|",
+    "gain_margin": "1/|L| at -180 deg (smallest > 1)",
+    "phase_margin_deg": "180 + angle L at |L| = 1",
+    "delay_margin_s": "min PM / w_c (stable loops)",
+}
+
+
+def limits_study(
+    params: MachineParams | None = None,
+    plant_kind: str = "published",
+    actuator_kind: ActuatorKind = "delay",
+) -> LimitsStudy:
+    """Run the Section IV analysis on a machine, a plant kind and an actuator model."""
+    params = params or MachineParams()
+    plant = plant_tf(plant_kind, params)
+    poles, zeros = transmission_modes(plant)
+    num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
+    den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
+    cases = [
+        analyze_loop(
+            plant,
+            case.controller,
+            velocity_command_path(params, actuator_kind, delay_s=case.delay_s),
+            case.name,
+            case.paper,
+        )
+        for case in paper_cases(params)
+    ]
+    return LimitsStudy(
+        machine=params,
+        plant_kind=plant_kind,
+        actuator_kind=actuator_kind,
+        plant=plant,
+        poles=poles,
+        zeros=zeros,
+        hf_gain=float(num[0] / den[0]),
+        root_locus=root_locus(plant, paper.FIG10_KP),
+        cases=cases,
+    )

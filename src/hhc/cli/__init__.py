@@ -1,0 +1,42 @@
+"""The ``hhc`` command line: parse -> call -> print/write. No numerics live here.
+
+Bad input (a config value, a file, an option) ends with one line on stderr and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from hhc.cli.app import app
+from hhc.errors import InputError
+
+__all__ = ["app", "main"]
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``hhc`` console script."""
+    command = typer.main.get_command(app)
+    if argv is None:
+        argv = sys.argv[1:]
+    if not argv:
+        argv = ["--help"]
+    try:
+        command.main(args=argv, prog_name="hhc", standalone_mode=False)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        print("hhc: aborted", file=sys.stderr)
+        sys.exit(1)
+    except InputError as exc:
+        print(f"hhc: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except Exception as exc:
+        # typer's usage errors (bad option value, missing argument) carry exit code 2 and
+        # format_message(); typer vendors click, so they are matched by shape, not by class
+        if getattr(exc, "exit_code", None) == 2 and hasattr(exc, "format_message"):
+            print(f"hhc: error: {' '.join(exc.format_message().split())}", file=sys.stderr)
+            sys.exit(2)
+        raise

@@ -1,0 +1,1 @@
+"""Figures. The only package of hhc that imports matplotlib."""

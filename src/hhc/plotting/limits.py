@@ -1,0 +1,119 @@
+"""Figures of the limits analysis: Fig. 10 (root locus), Figs. 11-12 (sensitivity)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hhc.analysis.frequency import SensitivityResponse
+    from hhc.analysis.limits import LimitsStudy
+    from hhc.analysis.root_locus import RootLocus
+
+__all__ = ["plot_root_locus", "plot_sensitivity", "write_limits_figures"]
+
+_MARK_STYLES = ("o", "s", "^", "D")
+
+
+def _axes(ax):
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    return plt.figure(figsize=(7, 5)).add_subplot()
+
+
+def plot_root_locus(rl: RootLocus, ax=None, imag_max_rad_s: float = 16.0, real_min: float = -4.0):
+    """Root locus in the s-plane near the lightly damped modes, marked gains shown.
+
+    The x axis is Re(s) in 1/s, the y axis Im(s) in rad/s with a twin axis in Hz.
+    """
+    ax = _axes(ax)
+    loci = rl.loci
+    for j in range(loci.shape[1]):
+        ax.plot(loci[:, j].real, loci[:, j].imag, "-", color="0.55", lw=1.0, zorder=1)
+    ax.plot(rl.open_loop_poles.real, rl.open_loop_poles.imag, "x", ms=9, mew=2, color="C3", label="open-loop poles")
+    ax.plot(rl.open_loop_zeros.real, rl.open_loop_zeros.imag, "o", ms=9, mfc="none", mew=2, color="C0", label="open-loop zeros")
+    for k, poles, marker in zip(rl.marked_gains, rl.marked_poles, _MARK_STYLES):
+        ax.plot(poles.real, poles.imag, marker, ms=6, color="k" if marker == "o" else "C2",
+                label=f"closed loop, kp = {k:g} (Fig. 10)")
+    window = np.abs(loci.imag) <= imag_max_rad_s
+    right = max(0.5, float(np.max(loci.real[window], initial=0.0)) + 0.3)
+    ax.set_xlim(real_min, right)
+    ax.set_ylim(-imag_max_rad_s, imag_max_rad_s)
+    ax.axvline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("Re(s) (1/s)")
+    ax.set_ylabel("Im(s) (rad/s)")
+    twin = ax.secondary_yaxis("right", functions=(lambda w: w / (2 * np.pi), lambda f: f * 2 * np.pi))
+    twin.set_ylabel("Im(s) / 2pi (Hz)")
+    ax.set_title("Root locus, P control, no delay (Fig. 10)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower left", fontsize=8)
+    return ax
+
+
+def plot_sensitivity(resp: SensitivityResponse, ax=None, show_t: bool = True,
+                     paper_bandwidth_hz: float | None = None, bandwidth_hz: float | None = None,
+                     bandwidth_3db_hz: float | None = None, title: str | None = None):
+    """|S| (and |T|) in dB against frequency in Hz, with bandwidths marked."""
+    ax = _axes(ax)
+    f = resp.frequency_hz
+    ax.semilogx(f, resp.sensitivity_db, color="C0", lw=1.8, label="|S|")
+    if show_t:
+        ax.semilogx(f, resp.complementary_db, color="C1", lw=1.2, ls="--", label="|T|")
+    ax.axhline(0.0, color="k", lw=0.7)
+    ax.axhline(-3.0, color="0.5", lw=0.7, ls=":")
+    if bandwidth_hz is not None and np.isfinite(bandwidth_hz):
+        ax.axvline(bandwidth_hz, color="C2", lw=1.2, label=f"hhc bandwidth |S| = 0 dB: {bandwidth_hz:.3f} Hz")
+    if bandwidth_3db_hz is not None and np.isfinite(bandwidth_3db_hz):
+        ax.axvline(bandwidth_3db_hz, color="C2", lw=1.0, ls=":", label=f"hhc |S| = -3 dB: {bandwidth_3db_hz:.3f} Hz")
+    if paper_bandwidth_hz is not None:
+        ax.axvline(paper_bandwidth_hz, color="C3", lw=1.2, ls="--", label=f"paper: {paper_bandwidth_hz:g} Hz")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("magnitude (dB)")
+    ax.set_ylim(-40, 15)
+    ax.set_xlim(f[0], f[-1])
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(title or f"Sensitivity: {resp.label}")
+    ax.legend(loc="best", fontsize=8)
+    return ax
+
+
+def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+    paths = []
+    for ext in ("png", "svg"):
+        path = out_dir / f"{stem}.{ext}"
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        paths.append(path)
+    return paths
+
+
+def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
+    """Write Figs. 10, 11 and 12 of the study as PNG and SVG into ``out_dir``."""
+    from hhc import paper
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    fig = Figure(figsize=(7.5, 5.5))
+    plot_root_locus(study.root_locus, ax=fig.add_subplot())
+    written += _save(fig, out_dir, "fig10_root_locus")
+
+    p_case = study.case("P-")
+    fig = Figure(figsize=(7.5, 5))
+    plot_sensitivity(p_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_P_BANDWIDTH_HZ,
+                     bandwidth_hz=p_case.bandwidth_hz, bandwidth_3db_hz=p_case.bandwidth_3db_hz,
+                     title=f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)")
+    written += _save(fig, out_dir, "fig11_sensitivity_p")
+
+    pi_case = study.case("PI-eq30")
+    fig = Figure(figsize=(7.5, 5))
+    plot_sensitivity(pi_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
+                     bandwidth_hz=pi_case.bandwidth_hz, bandwidth_3db_hz=pi_case.bandwidth_3db_hz,
+                     title=f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)")
+    written += _save(fig, out_dir, "fig12_sensitivity_pi_delay")
+    return written

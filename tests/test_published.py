@@ -1,0 +1,34 @@
+"""Eq. (20): the published plant's poles and zeros against Section IV-B."""
+
+import numpy as np
+import pytest
+
+from hhc.analysis.modes import transmission_modes
+from hhc.models import published_plant
+from tests.reference import paper_values as ref
+
+
+def test_eq20_structure():
+    p = published_plant()
+    poles = p.poles()
+    assert np.sum(np.abs(poles) < 1e-9) == 1  # one integrator: the velocity input
+    assert len(poles) == 5 and len(p.zeros()) == 4  # order 5, Section IV-A
+
+
+def test_eq20_modes_match_text():
+    poles, zeros = transmission_modes(published_plant())
+    # Eq. (20) / Section IV-B: natural frequency within 1 %, damping within 0.005
+    for mode, wn, zeta in zip(poles, ref.EQ20_POLES_HZ, ref.EQ20_POLE_ZETA):
+        assert mode.wn_hz == pytest.approx(wn, rel=0.01)
+        assert mode.zeta == pytest.approx(zeta, abs=0.005)
+    for mode, wn, zeta in zip(zeros, ref.EQ20_ZEROS_HZ, ref.EQ20_ZERO_ZETA):
+        assert mode.wn_hz == pytest.approx(wn, rel=0.01)
+        assert mode.zeta == pytest.approx(zeta, abs=0.005)
+
+
+def test_eq20_minimum_phase_lightly_damped_zeros():
+    # seed notes: zeros in the left half plane, lightly damped (zeta < 0.12)
+    zeros = published_plant().zeros()
+    assert np.all(zeros.real < 0)
+    _, z = transmission_modes(published_plant())
+    assert all(m.zeta < 0.12 for m in z)
