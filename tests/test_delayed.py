@@ -44,3 +44,16 @@ def test_actuators():
         actuator(p, "magic")
     with pytest.raises(ValueError):
         DelayedTF(control.tf([1.0], [1.0, 1.0]), -0.1)
+
+
+def test_actuators_compose_with_both_plants():
+    from hhc.analysis.limits import plant_tf
+
+    p = MachineParams()
+    for kind in ("delay", "valve"):
+        for plant in ("published", "linearized"):
+            g = actuator(p, kind) * plant_tf(plant, p)
+            assert g.delay_s == p.delay_s
+            w = np.array([0.5, 5.0])
+            expected = actuator(p, kind).freqresp(w) * plant_tf(plant, p)(1j * w)
+            np.testing.assert_allclose(g.freqresp(w), expected, rtol=1e-10)

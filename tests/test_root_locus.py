@@ -28,3 +28,16 @@ def test_high_gain_poles_end_at_the_zeros():
     (poles,) = rl.marked_poles
     for z in zeros:
         assert _close(poles, z, 0.01)
+
+
+def test_p_control_unstable_band():
+    # the 1.4 Hz pair crosses into the RHP: unstable between two gains, both
+    # checked by the closed-loop poles just inside and outside the interval
+    import control
+
+    p = published_plant()
+    (lo, hi), = root_locus(p).unstable_gain_intervals
+    assert 0.284 < lo < hi < 150.0  # the paper's two gains straddle the band
+    for k, unstable in ((lo * 0.99, False), (lo * 1.01, True), (hi * 0.99, True), (hi * 1.01, False)):
+        poles = control.feedback(k * p, 1).poles()
+        assert (poles.real.max() > 0) == unstable

@@ -224,6 +224,7 @@ class LimitsStudy:
             "actuator": self.actuator_kind,
             "hf_gain": self.hf_gain,
             "poles": [m.to_dict() for m in self.poles],
+            "p_control_unstable_kp": [list(i) for i in self.root_locus.unstable_gain_intervals],
             "zeros": [m.to_dict() for m in self.zeros],
             "cases": [c.to_dict() for c in self.cases],
             "definitions": DEFINITIONS,
@@ -247,6 +248,8 @@ class LimitsStudy:
                     )
                 )
         rows.append(("high-frequency gain", f"{self.hf_gain:.4f}", f"{paper.EQ20_GAIN} (Eq. 20)", "lim s P(s), s -> inf"))
+        intervals = ", ".join(f"{a:.3g} to {b:.3g}" for a, b in self.root_locus.unstable_gain_intervals) or "none"
+        rows.append(("P control, no delay: unstable kp", intervals, "not stated (Fig. 10)", "kp with an RHP root of 1 + kp P"))
         for c in self.cases:
             p = c.paper
             stab = "stable" if c.stable else f"UNSTABLE ({c.rhp_poles} RHP poles)"
