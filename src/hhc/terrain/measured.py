@@ -1,0 +1,108 @@
+"""Measured ground profiles from CSV (distance, elevation), e.g. a surveyed test track.
+
+The paper's Section V runs on a proving ground; measured profiles let the same loop run on
+real fields. The file has a header row; the distance and elevation columns are named
+``distance_<unit>`` and ``elevation_<unit>`` (units m, cm, mm, km, ft, in), or plain
+``distance`` / ``elevation`` with the units given as arguments. Distances must strictly
+increase. Bad input raises :class:`hhc.errors.InputError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hhc.errors import InputError
+from hhc.terrain.profiles import SampledTerrain
+
+__all__ = ["read_terrain_csv", "LENGTH_UNITS_M"]
+
+#: Length units accepted in headers and arguments, in metres.
+LENGTH_UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048, "in": 0.0254}
+
+
+def _column(header: list[str], field: str, unit_arg: str | None, source: str) -> tuple[int, float]:
+    names = [h.strip().lower() for h in header]
+    for i, name in enumerate(names):
+        if name == field or name.startswith(field + "_"):
+            unit = name[len(field) + 1 :] if name != field else None
+            if unit is not None and unit not in LENGTH_UNITS_M:
+                raise InputError(
+                    f"{source}: column {header[i].strip()!r} has unit {unit!r}; expected one of {sorted(LENGTH_UNITS_M)}"
+                )
+            if unit_arg is not None:
+                if unit_arg not in LENGTH_UNITS_M:
+                    raise InputError(f"{field}_unit = {unit_arg!r}: expected one of {sorted(LENGTH_UNITS_M)}")
+                if unit is not None and unit != unit_arg:
+                    raise InputError(
+                        f"{source}: column {header[i].strip()!r} says {unit!r} but {field}_unit = {unit_arg!r}; "
+                        "expected them to agree"
+                    )
+                unit = unit_arg
+            if unit is None:
+                raise InputError(
+                    f"{source}: column {header[i].strip()!r} has no unit; expected a header like "
+                    f"'{field}_m' or the argument {field}_unit"
+                )
+            return i, LENGTH_UNITS_M[unit]
+    raise InputError(
+        f"{source}: header {','.join(h.strip() for h in header)!r} has no {field} column; "
+        f"expected a column named {field}_<unit>, e.g. {field}_m"
+    )
+
+
+def read_terrain_csv(
+    source: str | os.PathLike[str] | io.TextIOBase,
+    *,
+    distance_unit: str | None = None,
+    elevation_unit: str | None = None,
+) -> SampledTerrain:
+    """Read a measured profile; returns a :class:`SampledTerrain` in metres.
+
+    Parameters
+    ----------
+    source : path or text stream
+        CSV with a header row; other columns are ignored; lines starting with ``#`` skipped.
+    distance_unit, elevation_unit : str, optional
+        Units when the header does not state them (``m``, ``cm``, ``mm``, ``km``, ``ft``, ``in``).
+    """
+    if isinstance(source, (str, os.PathLike)):
+        label = f"terrain CSV {os.fspath(source)!r}"
+        try:
+            text = Path(source).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"{label}: cannot be read ({exc.strerror}); expected a readable CSV file") from exc
+    else:
+        label = "terrain CSV"
+        text = source.read()
+    rows = [r for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#")) if r]
+    if not rows:
+        raise InputError(f"{label}: empty; expected a header row and at least two data rows")
+    header, data = rows[0], rows[1:]
+    i_d, scale_d = _column(header, "distance", distance_unit, label)
+    i_z, scale_z = _column(header, "elevation", elevation_unit, label)
+    if len(data) < 2:
+        raise InputError(f"{label}: {len(data)} data rows; expected at least 2")
+    d = np.empty(len(data))
+    z = np.empty(len(data))
+    for row_no, row in enumerate(data, start=2):
+        for col, field, target in ((i_d, "distance", d), (i_z, "elevation", z)):
+            cell = row[col].strip() if col < len(row) else ""
+            try:
+                value = float(cell)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise InputError(f"{label} line {row_no}: {field} = {cell!r}; expected a finite number")
+            target[row_no - 2] = value
+        if row_no > 2 and d[row_no - 2] <= d[row_no - 3]:
+            raise InputError(
+                f"{label} line {row_no}: distance = {row[i_d].strip()!r} after {d[row_no - 3]:g}; "
+                "expected strictly increasing distance"
+            )
+    return SampledTerrain(d * scale_d, z * scale_z, name=label)
