@@ -1,0 +1,26 @@
+"""Closed-loop fixed-step simulation with an exact transport delay (Sections III-A, IV, V)."""
+
+from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
+from hhc.sim.engine import Loop, as_plant, prepare, simulate
+from hhc.sim.plant import PLANT_LINEAR_RK4, PLANT_LINEAR_ZOH, LinearPlant, linearized, published
+from hhc.sim.result import BatchResult, RunMetrics, SimulationResult, Strikes
+
+__all__ = [
+    "ActuatorConfig",
+    "ControllerConfig",
+    "SensorConfig",
+    "StepConfig",
+    "Loop",
+    "prepare",
+    "simulate",
+    "as_plant",
+    "LinearPlant",
+    "published",
+    "linearized",
+    "PLANT_LINEAR_ZOH",
+    "PLANT_LINEAR_RK4",
+    "SimulationResult",
+    "RunMetrics",
+    "Strikes",
+    "BatchResult",
+]

@@ -1,0 +1,300 @@
+"""Closed-loop simulation with an exact delay: the runner of Section III-A and Section V tests.
+
+:func:`prepare` turns a plant (Eq. 20, Eqs. 17-19 or any linear SISO system) and the
+frozen settings into a :class:`Loop` (the model: packed, read-only arrays). ``Loop.run``
+simulates one run over a reference and a terrain and returns a
+:class:`~hhc.sim.result.SimulationResult`; ``Loop.run_batch`` runs many in parallel and
+returns their metrics. :func:`simulate` does both steps in one call.
+
+Terrain in the linear loop: Eq. (20) and Eqs. (17)-(19) have the cylinder velocity as
+their only input; the plant output is the header tip height deviation h_abs in a level
+frame. The ground under the header tip z_h(t) (from :class:`hhc.terrain.Travel`) enters as
+the reference/disturbance
+
+    h_above_ground(t) = initial_height_m + h_abs(t) - z_h(t),
+
+which is what the height sensor measures and the controller regulates to ``reference_m``.
+Tire ground inputs are recorded and fed to plants that declare them (``LinearPlant.e``);
+for the two paper plants they have no effect (no body excitation), which is exactly the
+paper's block test (Fig. 13: the wheels stay on level concrete).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from hhc.errors import InputError
+from hhc.sim import kernel
+from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, integer_ratio
+from hhc.sim.plant import PLANT_LINEAR_RK4, PLANT_LINEAR_ZOH, LinearPlant, actuated, linearized, pack, published
+from hhc.sim.result import BatchResult, SimulationResult
+from hhc.terrain.profiles import Terrain
+from hhc.terrain.travel import GroundSeries, Travel
+
+__all__ = ["Loop", "prepare", "simulate", "as_plant", "Reference"]
+
+Reference = float | np.ndarray | Callable[[np.ndarray], np.ndarray]
+
+
+def as_plant(plant: LinearPlant | control.LTI | str) -> LinearPlant:
+    """``"published"`` (Eq. 20), ``"linearized"`` (Eqs. 17-19), a python-control system, or a plant."""
+    if isinstance(plant, LinearPlant):
+        return plant
+    if isinstance(plant, str):
+        if plant == "published":
+            return published()
+        if plant == "linearized":
+            return linearized()
+        raise InputError(f"plant = {plant!r}: expected 'published', 'linearized' or a linear system")
+    if isinstance(plant, control.LTI):
+        return LinearPlant.from_control(plant)
+    raise InputError(f"plant = {plant!r}: expected 'published', 'linearized' or a linear system")
+
+
+@dataclass(frozen=True, eq=False)
+class Loop:
+    """A closed loop ready to run: the plant and settings, packed for the kernel.
+
+    Build it with :func:`prepare`. It holds no run state: every call of :meth:`run` or
+    :meth:`run_batch` starts from rest (zero deviation states, empty delay buffer and
+    controller memory), so runs are independent and repeatable.
+    """
+
+    plant: LinearPlant
+    controller: ControllerConfig
+    actuator: ActuatorConfig
+    sensor: SensorConfig
+    step: StepConfig
+    dims: np.ndarray
+    pp: np.ndarray
+    ctrl: np.ndarray
+    act: np.ndarray
+    ctrl_every: int
+    sensor_every: int
+    sensor_a: float
+    delay_steps: int
+
+    # --- inputs -----------------------------------------------------------------------
+    @property
+    def t_s(self) -> np.ndarray:
+        """Sample times 0, dt, ..., n_steps dt, s."""
+        return np.arange(self.step.n_steps + 1) * self.step.dt_s
+
+    @property
+    def n_sensor_samples(self) -> int:
+        return self.step.n_steps // self.sensor_every + 1
+
+    def reference_series(self, reference_m: Reference) -> np.ndarray:
+        """The reference height above ground at every sample, m."""
+        t = self.t_s
+        if callable(reference_m):
+            ref = np.asarray(reference_m(t), dtype=float)
+        else:
+            ref = np.asarray(reference_m, dtype=float)
+            if ref.ndim == 0:
+                ref = np.full(t.size, float(ref))
+        if ref.shape != t.shape or not np.all(np.isfinite(ref)):
+            raise InputError(
+                f"reference_m has shape {ref.shape} (or non-finite values); expected a finite number, a callable "
+                f"of t_s or an array of {t.size} finite samples"
+            )
+        return np.ascontiguousarray(ref)
+
+    def ground_series(self, terrain: Terrain | None, travel: Travel | None) -> GroundSeries:
+        """Ground under header tip and tires at every sample (flat if ``terrain`` is None)."""
+        t = self.t_s
+        if terrain is None:
+            travel = travel or Travel(0.0)
+            x_h = travel.positions_m(t)[0]
+            zeros = np.zeros_like(t)
+            return GroundSeries(t, x_h, zeros, zeros, zeros)
+        if travel is None:
+            raise InputError("travel = None with a terrain: expected a hhc.terrain.Travel (ground speed and geometry)")
+        return travel.ground(terrain, t)
+
+    def _ground_inputs(self, ground: GroundSeries) -> np.ndarray:
+        cols = {"z_front": ground.z_front_m, "z_rear": ground.z_rear_m}
+        n = ground.t_s.size
+        w = np.zeros((n, len(self.plant.ground_inputs)))
+        for j, name in enumerate(self.plant.ground_inputs):
+            w[:, j] = cols[name]
+        return w
+
+    def _noise(self, seed: int | np.random.Generator | None) -> np.ndarray:
+        n = self.n_sensor_samples
+        if self.sensor.noise_std_m == 0.0:
+            return np.zeros(n)
+        rng = np.random.default_rng(seed)
+        return self.sensor.noise_std_m * rng.standard_normal(n)
+
+    # --- runs -------------------------------------------------------------------------
+    def run(
+        self,
+        reference_m: Reference = 0.0,
+        terrain: Terrain | None = None,
+        travel: Travel | None = None,
+        *,
+        initial_height_m: float | None = None,
+        seed: int | np.random.Generator | None = 0,
+        band_m: float = 0.05,
+    ) -> SimulationResult:
+        """Simulate one run.
+
+        Parameters
+        ----------
+        reference_m : float, array or callable
+            Desired height above ground, m: a constant, one value per sample, or
+            ``f(t_s) -> array``.
+        terrain, travel : Terrain, Travel, optional
+            Ground profile and how the machine moves over it (flat ground if no terrain).
+        initial_height_m : float, optional
+            Height of the header tip above the level datum at rest (plant deviation 0), m;
+            default: reference plus ground at t = 0, so the run starts with zero error.
+        seed : int or numpy.random.Generator
+            Seed of the sensor noise (same seed, same result).
+        band_m : float
+            Half-width of the error band for ``share_outside_band``, m.
+        """
+        h_ref = self.reference_series(reference_m)
+        ground = self.ground_series(terrain, travel)
+        h0 = float(h_ref[0] + ground.z_header_m[0]) if initial_height_m is None else float(initial_height_m)
+        n = self.step.n_steps
+        out = np.empty((kernel.N_CHANNELS, n + 1))
+        n_rec, div = kernel.run_loop(
+            self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
+            self.delay_steps, n, self.step.dt_s, h_ref, np.ascontiguousarray(ground.z_header_m),
+            self._ground_inputs(ground), self._noise(seed), h0, np.zeros(self.dims[1]),
+            self.step.divergence_bound_m, out,
+        )
+        return SimulationResult(
+            t_s=ground.t_s[:n_rec],
+            h_m=out[kernel.CH_H, :n_rec],
+            h_ref_m=out[kernel.CH_H_REF, :n_rec],
+            ground_m=out[kernel.CH_GROUND, :n_rec],
+            error_m=out[kernel.CH_ERROR, :n_rec],
+            h_measured_m=out[kernel.CH_H_MEAS, :n_rec],
+            l_c_dot_cmd_m_s=out[kernel.CH_V_CMD, :n_rec],
+            l_c_dot_m_s=out[kernel.CH_V, :n_rec],
+            current_a=out[kernel.CH_CURRENT, :n_rec],
+            x_header_m=ground.x_header_m[:n_rec],
+            ground_front_m=ground.z_front_m[:n_rec],
+            ground_rear_m=ground.z_rear_m[:n_rec],
+            diverged=bool(div),
+            diverged_at_s=float(n_rec * self.step.dt_s) if div else None,
+            dt_s=self.step.dt_s,
+            band_m=band_m,
+            plant=self.plant.name,
+        )
+
+    def run_batch(
+        self,
+        terrains: Sequence[Terrain | None],
+        travel: Travel | None = None,
+        *,
+        reference_m: Reference = 0.0,
+        seeds: Sequence[int] | None = None,
+        initial_height_m: float | None = None,
+        band_m: float = 0.05,
+        chunk_runs: int = 64,
+    ) -> BatchResult:
+        """Many runs (one per terrain), in parallel threads; returns their metrics.
+
+        ``seeds[i]`` seeds run i's sensor noise (default: i). ``initial_height_m`` as in
+        :meth:`run` (default: reference plus each run's ground at t = 0). Runs are done in
+        chunks of ``chunk_runs`` to bound memory.
+        """
+        n_runs = len(terrains)
+        seeds = tuple(range(n_runs)) if seeds is None else tuple(seeds)
+        if len(seeds) != n_runs:
+            raise InputError(f"seeds has {len(seeds)} entries; expected one per terrain ({n_runs})")
+        h_ref = self.reference_series(reference_m)
+        n = self.step.n_steps
+        metrics = np.empty((n_runs, len(kernel.METRIC_NAMES)))
+        diverged_at = np.empty(n_runs)
+        n_w = len(self.plant.ground_inputs)
+        x0 = np.zeros(self.dims[1])
+        for lo in range(0, n_runs, chunk_runs):
+            hi = min(n_runs, lo + chunk_runs)
+            g_h = np.empty((hi - lo, n + 1))
+            g_w = np.empty((hi - lo, n + 1, n_w))
+            noise = np.empty((hi - lo, self.n_sensor_samples))
+            h0s = np.empty(hi - lo)
+            for i in range(lo, hi):
+                ground = self.ground_series(terrains[i], travel)
+                g_h[i - lo] = ground.z_header_m
+                g_w[i - lo] = self._ground_inputs(ground)
+                noise[i - lo] = self._noise(seeds[i])
+                h0s[i - lo] = h_ref[0] + ground.z_header_m[0] if initial_height_m is None else initial_height_m
+            if not np.all(h0s == h0s[0]):
+                # the kernel shares one datum per call; shift each run's ground instead
+                g_h -= (h0s - h0s[0])[:, None]
+            m, d = kernel.run_batch(
+                self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
+                self.delay_steps, n, self.step.dt_s, h_ref, g_h, g_w, noise, float(h0s[0]), x0,
+                self.step.divergence_bound_m, band_m,
+            )
+            metrics[lo:hi] = m
+            diverged_at[lo:hi] = d
+        return BatchResult(metrics, diverged_at, seeds)
+
+
+def prepare(
+    plant: LinearPlant | control.LTI | str,
+    controller: ControllerConfig,
+    actuator: ActuatorConfig | None = None,
+    sensor: SensorConfig | None = None,
+    step: StepConfig | None = None,
+) -> Loop:
+    """Check the settings against the step and pack the loop for the kernel.
+
+    Raises
+    ------
+    InputError
+        If the controller or sensor period or the delay is not an integer multiple of the
+        integration step, or the plant has direct feedthrough to the height.
+    """
+    plant = as_plant(plant)
+    actuator = actuator or ActuatorConfig()
+    sensor = sensor or SensorConfig()
+    step = step or StepConfig()
+    dt = step.dt_s
+    if float(plant.d[0, 0]) != 0.0:
+        raise InputError(f"plant {plant.name}: D = {plant.d[0, 0]!r}; expected a strictly proper plant (D = 0)")
+    ctrl_every = integer_ratio("controller period_s", controller.period_s or dt, dt)
+    sensor_every = integer_ratio("sensor period_s", sensor.period_s or dt, dt)
+    delay_steps = 0 if actuator.delay_s == 0 else integer_ratio("delay_s", actuator.delay_s, dt)
+    if step.plant_kind not in (PLANT_LINEAR_ZOH, PLANT_LINEAR_RK4):
+        raise InputError(f"plant_kind = {step.plant_kind!r}: expected {PLANT_LINEAR_ZOH} or {PLANT_LINEAR_RK4}")
+    sys = actuated(plant, actuator.valve_omega_rad_s if actuator.valve else None, actuator.valve_damping)
+    dims, pp = pack(sys, step.plant_kind, dt)
+    return Loop(
+        plant=plant,
+        controller=controller,
+        actuator=actuator,
+        sensor=sensor,
+        step=step,
+        dims=dims,
+        pp=pp,
+        ctrl=controller.packed(),
+        act=actuator.packed(),
+        ctrl_every=ctrl_every,
+        sensor_every=sensor_every,
+        sensor_a=sensor.filter_coefficient(sensor_every * dt),
+        delay_steps=delay_steps,
+    )
+
+
+def simulate(
+    plant: LinearPlant | control.LTI | str,
+    controller: ControllerConfig,
+    actuator: ActuatorConfig | None = None,
+    sensor: SensorConfig | None = None,
+    step: StepConfig | None = None,
+    **run_kwargs: object,
+) -> SimulationResult:
+    """``prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)``."""
+    return prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)  # type: ignore[arg-type]

@@ -1,0 +1,367 @@
+"""The compiled fixed-step closed loop: sensor -> controller -> actuator -> exact delay -> plant.
+
+This is the time-domain loop of Fig. 2 with the hydraulics of Eqs. (21)-(23) (the delay of
+Eq. (23) exact, as a ring buffer, not a Pade approximation) and the controllers of
+Section III-A (P with a position dead zone) and Section IV (PI of Eqs. 30-31, PID).
+
+Everything here works on flat float64 arrays so that it compiles with numba
+(``@njit(cache=True)``) and runs in batches (``prange``). The model (the packed plant and
+settings) is read-only; the state, the delay buffer and the controller memory are local
+arrays of each run, so runs are independent and deterministic.
+
+Layouts
+-------
+plant ``dims = [kind, n, n_w]``, ``pp`` see :func:`hhc.sim.plant.pack`.
+controller ``ctrl = [kind, kp, ki, kd, t_filter, dead_zone, anti_windup, t_track]``.
+actuator ``act = [k_hydr, current_limit, dead_band, velocity_limit]``.
+Recorded channels are the rows ``CH_*`` of ``out`` (shape (N_CHANNELS, n_steps + 1)).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["run_loop", "run_batch", "loop_metrics", "strike_indices", "N_CHANNELS", "METRIC_NAMES"]
+
+CH_H = 0  # height above ground, m
+CH_H_REF = 1  # reference height above ground, m
+CH_GROUND = 2  # ground under the header tip, m
+CH_ERROR = 3  # h_ref - h, m
+CH_H_MEAS = 4  # measured (sampled, noisy, filtered) height, m
+CH_V_CMD = 5  # velocity command after limits and dead band, before the delay, m/s
+CH_V = 6  # actual cylinder velocity, m/s
+CH_CURRENT = 7  # valve current command after the current limit, A
+N_CHANNELS = 8
+
+METRIC_NAMES = (
+    "rms_error_m",
+    "max_abs_error_m",
+    "share_outside_band",
+    "ground_strikes",
+    "min_height_m",
+    "peak_l_c_dot_m_s",
+    "valve_effort_a_s",
+    "rms_current_a",
+    "valve_reversals",
+)
+
+
+@njit(cache=True)
+def _derivative(kind, a, b, e, x, u, w, dx):
+    """dx/dt of the continuous plant (kind PLANT_LINEAR_RK4); nonlinear plants branch here."""
+    n = x.shape[0]
+    for i in range(n):
+        s = b[i] * u
+        for j in range(n):
+            s += a[i, j] * x[j]
+        for j in range(w.shape[0]):
+            s += e[i, j] * w[j]
+        dx[i] = s
+
+
+@njit(cache=True)
+def _zoh_step(ad, bd, ed, x, u, w, xn):
+    """Exact zero-order hold: x+ = Ad x + Bd u + Ed w (kind PLANT_LINEAR_ZOH)."""
+    n = x.shape[0]
+    nw = w.shape[0]
+    for i in range(n):
+        s = bd[i] * u
+        for j in range(n):
+            s += ad[i, j] * x[j]
+        for j in range(nw):
+            s += ed[i, j] * w[j]
+        xn[i] = s
+    for i in range(n):
+        x[i] = xn[i]
+
+
+@njit(cache=True)
+def _rk4_step(kind, a, b, e, x, u, w, dt, k1, k2, k3, k4, tmp):
+    """Classic RK4 with u and w held over the step (kind PLANT_LINEAR_RK4 and nonlinear plants)."""
+    n = x.shape[0]
+    _derivative(kind, a, b, e, x, u, w, k1)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * dt * k1[i]
+    _derivative(kind, a, b, e, tmp, u, w, k2)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * dt * k2[i]
+    _derivative(kind, a, b, e, tmp, u, w, k3)
+    for i in range(n):
+        tmp[i] = x[i] + dt * k3[i]
+    _derivative(kind, a, b, e, tmp, u, w, k4)
+    for i in range(n):
+        x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def _clip(v, lim):
+    if v > lim:
+        return lim
+    if v < -lim:
+        return -lim
+    return v
+
+
+@njit(cache=True)
+def run_loop(
+    dims,
+    pp,
+    ctrl,
+    act,
+    ctrl_every,
+    sensor_every,
+    sensor_a,
+    delay_steps,
+    n_steps,
+    dt,
+    h_ref,
+    ground_h,
+    ground_w,
+    noise,
+    initial_height_m,
+    x0,
+    bound_m,
+    out,
+):
+    """Run one closed loop for ``n_steps`` steps, recording ``out[CH_*, k]`` at t = k dt.
+
+    Returns ``(n_recorded, diverged)``: with divergence, samples ``0 .. n_recorded - 1``
+    are valid and the height deviation left +-``bound_m`` at ``t = n_recorded * dt``.
+    """
+    kind = dims[0]
+    n = dims[1]
+    nw = dims[2]
+    o = 0
+    a = pp[o : o + n * n].reshape((n, n))
+    o += n * n
+    b = pp[o : o + n]
+    o += n
+    e = pp[o : o + n * nw].reshape((n, nw))
+    o += n * nw
+    c_h = pp[o : o + n]
+    o += n
+    c_v = pp[o : o + n]
+    o += n
+    d_v = pp[o + 1]
+
+    c_kind = int(ctrl[0])
+    kp = ctrl[1]
+    ki = ctrl[2]
+    kd = ctrl[3]
+    t_filt = ctrl[4]
+    dead_zone = ctrl[5]
+    aw = int(ctrl[6])
+    t_track = ctrl[7]
+    k_hydr = act[0]
+    i_lim = act[1]
+    dead_band = act[2]
+    v_lim = act[3]
+    t_ctrl = ctrl_every * dt
+
+    x = x0.copy()
+    xn = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
+    w = np.zeros(nw)
+    ring = np.zeros(delay_steps + 1)
+    ring_len = delay_steps + 1
+
+    meas = 0.0
+    i_noise = 0
+    integral = 0.0  # integral term, m/s
+    d_term = 0.0
+    meas_prev = 0.0
+    v_cmd = 0.0
+    current = 0.0
+    first = True
+
+    for k in range(n_steps + 1):
+        h_abs = 0.0
+        for j in range(n):
+            h_abs += c_h[j] * x[j]
+        if not (abs(h_abs) <= bound_m):
+            return k, True
+        h = initial_height_m + h_abs - ground_h[k]
+
+        if k % sensor_every == 0:
+            m = h + noise[i_noise]
+            i_noise += 1
+            if first:
+                meas = m
+            else:
+                meas = sensor_a * meas + (1.0 - sensor_a) * m
+
+        if k % ctrl_every == 0:
+            err = h_ref[k] - meas
+            in_zone = abs(err) <= dead_zone
+            e_c = 0.0 if in_zone else err
+            if c_kind == 2:
+                if first:
+                    meas_prev = meas
+                d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
+                meas_prev = meas
+            u = kp * e_c + integral + d_term
+            current = _clip(u / k_hydr, i_lim)
+            if abs(current) <= dead_band:
+                i_flow = 0.0
+            elif current > 0.0:
+                i_flow = current - dead_band
+            else:
+                i_flow = current + dead_band
+            v_cmd = _clip(k_hydr * i_flow, v_lim)
+            if c_kind >= 1 and not in_zone:
+                # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
+                saturated = abs(u / k_hydr) > i_lim or abs(k_hydr * current) > v_lim
+                u_sat = _clip(k_hydr * current, v_lim) if saturated else u
+                if aw == 1:
+                    if not (saturated and err * u > 0.0):
+                        integral += ki * err * t_ctrl
+                elif aw == 2:
+                    integral += (ki * err + (u_sat - u) / t_track) * t_ctrl
+                else:
+                    integral += ki * err * t_ctrl
+            first = False
+
+        ring[k % ring_len] = v_cmd
+        u_act = ring[(k + 1) % ring_len] if delay_steps > 0 else v_cmd
+
+        v_act = d_v * u_act
+        for j in range(n):
+            v_act += c_v[j] * x[j]
+        out[CH_H, k] = h
+        out[CH_H_REF, k] = h_ref[k]
+        out[CH_GROUND, k] = ground_h[k]
+        out[CH_ERROR, k] = h_ref[k] - h
+        out[CH_H_MEAS, k] = meas
+        out[CH_V_CMD, k] = v_cmd
+        out[CH_V, k] = v_act
+        out[CH_CURRENT, k] = current
+
+        if k < n_steps:
+            for j in range(nw):
+                w[j] = ground_w[k, j]
+            if kind == 0:
+                _zoh_step(a, b, e, x, u_act, w, xn)
+            else:
+                _rk4_step(kind, a, b, e, x, u_act, w, dt, k1, k2, k3, k4, tmp)
+    return n_steps + 1, False
+
+
+@njit(cache=True)
+def strike_indices(h, n):
+    """Indices where the header tip goes below ground (h < 0 after h >= 0, or at start)."""
+    count = 0
+    for k in range(n):
+        if h[k] < 0.0 and (k == 0 or h[k - 1] >= 0.0):
+            count += 1
+    idx = np.empty(count, dtype=np.int64)
+    count = 0
+    for k in range(n):
+        if h[k] < 0.0 and (k == 0 or h[k - 1] >= 0.0):
+            idx[count] = k
+            count += 1
+    return idx
+
+
+@njit(cache=True)
+def loop_metrics(out, n, dt, band_m, start):
+    """Metrics of samples ``start .. n - 1`` of a run, in the order of ``METRIC_NAMES``.
+
+    The share outside the band is a share of samples, i.e. of distance at constant speed.
+    Valve reversals count sign changes of the nonzero valve current.
+    """
+    res = np.zeros(len(METRIC_NAMES))
+    if n <= start:
+        res[:] = np.nan
+        return res
+    sq = 0.0
+    mx = 0.0
+    outside = 0
+    hmin = np.inf
+    vmax = 0.0
+    effort = 0.0
+    sq_i = 0.0
+    reversals = 0
+    last_sign = 0.0
+    for k in range(start, n):
+        err = out[CH_ERROR, k]
+        sq += err * err
+        if abs(err) > mx:
+            mx = abs(err)
+        if abs(err) > band_m:
+            outside += 1
+        if out[CH_H, k] < hmin:
+            hmin = out[CH_H, k]
+        if abs(out[CH_V, k]) > vmax:
+            vmax = abs(out[CH_V, k])
+        cur = out[CH_CURRENT, k]
+        effort += abs(cur) * dt
+        sq_i += cur * cur
+        if cur != 0.0:
+            s = 1.0 if cur > 0.0 else -1.0
+            if last_sign != 0.0 and s != last_sign:
+                reversals += 1
+            last_sign = s
+    m = n - start
+    res[0] = np.sqrt(sq / m)
+    res[1] = mx
+    res[2] = outside / m
+    res[3] = strike_indices(out[CH_H, start:], m).shape[0]
+    res[4] = hmin
+    res[5] = vmax
+    res[6] = effort
+    res[7] = np.sqrt(sq_i / m)
+    res[8] = reversals
+    return res
+
+
+@njit(cache=True, parallel=True)
+def run_batch(
+    dims,
+    pp,
+    ctrl,
+    act,
+    ctrl_every,
+    sensor_every,
+    sensor_a,
+    delay_steps,
+    n_steps,
+    dt,
+    h_ref,
+    ground_h,
+    ground_w,
+    noise,
+    initial_height_m,
+    x0,
+    bound_m,
+    band_m,
+):
+    """Many runs in parallel (``prange``); returns per-run metrics and divergence.
+
+    ``ground_h`` (n_runs, n_steps + 1), ``ground_w`` (n_runs, n_steps + 1, n_w) and
+    ``noise`` (n_runs, n_samples) hold each run's inputs; the rest is shared.
+    Returns ``(metrics (n_runs, len(METRIC_NAMES)), diverged_at_s (n_runs,), nan if not)``.
+    """
+    n_runs = ground_h.shape[0]
+    metrics = np.empty((n_runs, len(METRIC_NAMES)))
+    diverged_at = np.full(n_runs, np.nan)
+    for r in prange(n_runs):
+        out = np.empty((N_CHANNELS, n_steps + 1))
+        n_rec, div = run_loop(
+            dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
+            h_ref, ground_h[r], ground_w[r], noise[r], initial_height_m, x0, bound_m, out,
+        )
+        metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
+        if div:
+            diverged_at[r] = n_rec * dt
+    return metrics, diverged_at
+
+
+def numba_threads() -> int:
+    """Threads numba uses for :func:`run_batch`."""
+    return numba.get_num_threads()

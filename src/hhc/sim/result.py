@@ -1,0 +1,183 @@
+"""Results of closed-loop runs: labelled time series and the metrics of Section V's tests.
+
+A :class:`SimulationResult` holds the series of one run (Fig. 7 step responses, Fig. 15
+block tracking) and computes the metrics used to compare runs: RMS and maximum height
+error, share of distance outside a +-band, ground strikes (header tip below ground) with
+their times and distances, peak cylinder velocity and valve effort. A diverged run is
+truncated at the divergence and flagged; it never carries NaN columns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hhc.sim import kernel
+
+__all__ = ["SimulationResult", "RunMetrics", "Strikes", "BatchResult"]
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Scalar metrics of a run (or of a window of it)."""
+
+    rms_error_m: float
+    max_abs_error_m: float
+    share_outside_band: float
+    ground_strikes: int
+    min_height_m: float
+    peak_l_c_dot_m_s: float
+    valve_effort_a_s: float
+    rms_current_a: float
+    valve_reversals: int
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> RunMetrics:
+        d = dict(zip(kernel.METRIC_NAMES, (float(v) for v in values)))
+        d["ground_strikes"] = int(d["ground_strikes"])
+        d["valve_reversals"] = int(d["valve_reversals"])
+        return cls(**d)
+
+
+@dataclass(frozen=True, eq=False)
+class Strikes:
+    """Ground strikes: the times (s) and header-tip distances (m) where h goes below 0."""
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.t_s.size)
+
+
+_SERIES = (
+    "t_s",
+    "h_m",
+    "h_ref_m",
+    "ground_m",
+    "error_m",
+    "h_measured_m",
+    "l_c_dot_cmd_m_s",
+    "l_c_dot_m_s",
+    "current_a",
+    "x_header_m",
+    "ground_front_m",
+    "ground_rear_m",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """One closed-loop run, sampled at t = k dt.
+
+    Attributes
+    ----------
+    t_s : time, s.
+    h_m : header tip height above the ground under it, m.
+    h_ref_m : reference height above ground, m.
+    ground_m : ground elevation under the header tip, m.
+    error_m : h_ref_m - h_m, m.
+    h_measured_m : what the controller saw (sampled, noisy, filtered), m.
+    l_c_dot_cmd_m_s : velocity command after current limit, dead band and velocity limit
+        (before the delay), m/s.
+    l_c_dot_m_s : actual cylinder velocity (after delay and valve), m/s.
+    current_a : valve current command after the current limit, A.
+    x_header_m : header tip position along the travel, m.
+    ground_front_m, ground_rear_m : ground under the tires, m (recorded; the linear
+        plants of Eq. (20) and Eqs. (17)-(19) have no tire inputs).
+    diverged : the loop left the divergence bound; the series stop there.
+    diverged_at_s : time of divergence, s (None if not diverged).
+    dt_s : integration step, s.
+    band_m : half-width of the band for ``share_outside_band``, m.
+    plant : plant label.
+    """
+
+    t_s: np.ndarray
+    h_m: np.ndarray
+    h_ref_m: np.ndarray
+    ground_m: np.ndarray
+    error_m: np.ndarray
+    h_measured_m: np.ndarray
+    l_c_dot_cmd_m_s: np.ndarray
+    l_c_dot_m_s: np.ndarray
+    current_a: np.ndarray
+    x_header_m: np.ndarray
+    ground_front_m: np.ndarray
+    ground_rear_m: np.ndarray
+    diverged: bool
+    diverged_at_s: float | None
+    dt_s: float
+    band_m: float
+    plant: str = ""
+
+    def __post_init__(self) -> None:
+        for name in _SERIES:
+            arr = getattr(self, name)
+            arr.setflags(write=False)
+
+    def to_dataframe(self):
+        """The series as a pandas DataFrame (one column per series, index-free)."""
+        import pandas as pd
+
+        return pd.DataFrame({name: getattr(self, name) for name in _SERIES})
+
+    def _packed(self) -> np.ndarray:
+        out = np.empty((kernel.N_CHANNELS, self.t_s.size))
+        out[kernel.CH_H] = self.h_m
+        out[kernel.CH_H_REF] = self.h_ref_m
+        out[kernel.CH_GROUND] = self.ground_m
+        out[kernel.CH_ERROR] = self.error_m
+        out[kernel.CH_H_MEAS] = self.h_measured_m
+        out[kernel.CH_V_CMD] = self.l_c_dot_cmd_m_s
+        out[kernel.CH_V] = self.l_c_dot_m_s
+        out[kernel.CH_CURRENT] = self.current_a
+        return out
+
+    def metrics_window(self, start_s: float = 0.0, band_m: float | None = None) -> RunMetrics:
+        """Metrics of the samples at t >= ``start_s`` (same code as the batch kernel)."""
+        start = int(np.searchsorted(self.t_s, start_s - 0.5 * self.dt_s))
+        band = self.band_m if band_m is None else band_m
+        return RunMetrics.from_array(kernel.loop_metrics(self._packed(), self.t_s.size, self.dt_s, band, start))
+
+    @property
+    def metrics(self) -> RunMetrics:
+        """Metrics over the whole run."""
+        return self.metrics_window(0.0)
+
+    @property
+    def strikes(self) -> Strikes:
+        """Ground strikes located in time and distance."""
+        idx = kernel.strike_indices(np.ascontiguousarray(self.h_m), self.h_m.size)
+        return Strikes(self.t_s[idx], self.x_header_m[idx])
+
+    def valve_reversals(self, after_s: float = 0.0) -> int:
+        """Sign changes of the nonzero valve current at t >= ``after_s`` (chattering)."""
+        return self.metrics_window(after_s).valve_reversals
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Per-run metrics of a batch; ``diverged_at_s`` is NaN for runs that did not diverge."""
+
+    metrics: np.ndarray
+    diverged_at_s: np.ndarray
+    seeds: tuple
+
+    @property
+    def diverged(self) -> np.ndarray:
+        return np.isfinite(self.diverged_at_s)
+
+    def to_dataframe(self):
+        """One row per run: metrics, diverged, diverged_at_s."""
+        import pandas as pd
+
+        df = pd.DataFrame(self.metrics, columns=list(kernel.METRIC_NAMES))
+        df["diverged"] = self.diverged
+        df["diverged_at_s"] = self.diverged_at_s
+        return df
+
+    def run_metrics(self, i: int) -> RunMetrics:
+        return RunMetrics.from_array(self.metrics[i])
+

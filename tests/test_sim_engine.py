@@ -1,0 +1,184 @@
+"""The fixed-step closed-loop engine (hhc.sim) against an independent solver and its contracts.
+
+Plant Eq. (20), PI of Eq. (30) (kp = 0.1482, ki = 0.018) and Eq. (31) (ki = 1), delay
+T = 0.3 s (Section III-A), P control with the position dead zone of Section III-A / Fig. 7.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hhc import paper
+from hhc.errors import InputError
+from hhc.sim import (
+    PLANT_LINEAR_RK4,
+    ActuatorConfig,
+    ControllerConfig,
+    SensorConfig,
+    StepConfig,
+    linearized,
+    prepare,
+    published,
+    simulate,
+)
+from hhc.sim.plant import actuated
+from hhc.sim.reference import ReferenceLoop, reference_response
+from hhc.terrain import Step, TrapezoidBlocks, Travel
+
+#: Tolerance of the cross-check against solve_ivp (the brief's 1e-4 m).
+TOL_M = 1e-4
+EQ30 = ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI)
+DELAY = ActuatorConfig(delay_s=paper.DELAY_S)
+
+
+def _step(t, at_s=1.0, height_m=0.1):
+    return np.where(np.asarray(t) >= at_s, height_m, 0.0)
+
+
+def test_exact_delay_step_matches_method_of_steps():
+    plant = published()
+    duration = 20.0
+    res = simulate(plant, EQ30, DELAY, step=StepConfig(duration_s=duration, dt_s=1e-3), reference_m=_step)
+    t, h = reference_response(
+        plant.a, plant.b, plant.c, ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, delay_s=0.3), duration,
+        lambda t: float(_step(t)),
+    )
+    assert not res.diverged
+    np.testing.assert_allclose(res.t_s, t, atol=1e-12)
+    assert np.max(np.abs(res.h_m - h)) < TOL_M
+    # the delay is really there: nothing moves until the step plus T
+    moved = np.nonzero(np.abs(res.h_m) > 1e-12)[0][0]
+    assert res.t_s[moved] == pytest.approx(1.0 + 0.3 + 1e-3, abs=1.5e-3)
+
+
+def test_exact_delay_blocks_match_method_of_steps():
+    """Header-only block test (Section V): the ground under the header is the disturbance."""
+    plant = published()
+    blocks = TrapezoidBlocks(height_m=0.15, ramp_length_m=1.0, top_length_m=2.0, spacing_m=8.0, count=2, start_m=4.0)
+    travel = Travel(speed_m_s=2.0, header_only=True)
+    duration = 15.0
+    res = simulate(plant, EQ30, DELAY, step=StepConfig(duration_s=duration), reference_m=0.2, terrain=blocks, travel=travel)
+    t, h = reference_response(
+        plant.a, plant.b, plant.c, ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI), duration,
+        lambda t: 0.2, lambda t: float(blocks.elevation_m(2.0 * t)),
+    )
+    assert np.max(np.abs(res.h_m - h)) < TOL_M
+    assert np.max(res.ground_m) == pytest.approx(0.15)
+    assert res.metrics.max_abs_error_m > 0.05  # the loop does not follow 0.15 m blocks at 2 m/s
+
+
+def test_valve_limits_dead_band_match_method_of_steps():
+    """Linearized plant with the Eq. (22) valve, current and velocity limits, dead band."""
+    plant = linearized()
+    act = ActuatorConfig(delay_s=0.3, valve=True, current_limit_a=1.2, velocity_limit_m_s=0.03, dead_band_a=0.05)
+    duration = 10.0
+    ref = lambda t: _step(t, 0.5, 0.3)  # noqa: E731
+    res = simulate(plant, EQ30, act, step=StepConfig(duration_s=duration), reference_m=ref)
+    t, h = reference_response(
+        plant.a, plant.b, plant.c,
+        ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, current_limit_a=1.2, velocity_limit_m_s=0.03,
+                      dead_band_a=0.05, valve_omega_rad_s=act.valve_omega_rad_s, valve_damping=0.7),
+        duration, lambda t: float(ref(t)),
+    )
+    assert np.max(np.abs(res.h_m - h)) < TOL_M
+    # the velocity limit is active in this run
+    assert np.max(np.abs(res.l_c_dot_cmd_m_s)) == pytest.approx(0.03)
+
+
+def test_rk4_path_agrees_with_exact_zoh():
+    """The RK4 path (where a nonlinear plant plugs in) against the exact discretization."""
+    kw = dict(reference_m=_step)
+    exact = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=10.0), **kw)
+    rk4 = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=10.0, plant_kind=PLANT_LINEAR_RK4), **kw)
+    assert np.max(np.abs(exact.h_m - rk4.h_m)) < 1e-8
+
+
+def test_p_dead_zone_settles_without_chattering():
+    """Section III-A: P control with a dead zone of 10 % of a 1 m height range (+-0.05 m)."""
+    noisy = SensorConfig(noise_std_m=0.005)
+    step = StepConfig(duration_s=30.0)
+    ref = lambda t: _step(t, 1.0, 0.3)  # noqa: E731
+    dz = simulate("published", ControllerConfig.p(0.284, dead_zone_m=0.05), DELAY, noisy, step, reference_m=ref, seed=3)
+    settled = dz.t_s >= 15.0
+    assert not dz.diverged
+    assert np.all(np.abs(dz.error_m[settled]) <= 0.05 + 3 * 0.005)
+    assert dz.valve_reversals(after_s=15.0) == 0
+    assert np.all(dz.current_a[settled] == 0.0)
+    # the same noisy loop without the dead zone chatters: the check above can fail
+    plain = simulate("published", ControllerConfig.p(0.284), DELAY, noisy, step, reference_m=ref, seed=3)
+    assert plain.valve_reversals(after_s=15.0) > 100
+
+
+@pytest.mark.parametrize(
+    "controller, sensor",
+    [
+        (ControllerConfig.pi(0.1482, 0.018, period_s=0.0015), SensorConfig()),
+        (EQ30, SensorConfig(period_s=0.0025)),
+    ],
+)
+def test_period_not_a_multiple_of_the_step_is_refused(controller, sensor):
+    with pytest.raises(InputError, match="integer multiple") as info:
+        prepare("published", controller, DELAY, sensor, StepConfig(dt_s=1e-3))
+    assert "\n" not in str(info.value)
+
+
+def test_controller_period_multiple_is_accepted_and_holds_the_command():
+    loop = prepare("published", ControllerConfig.pi(0.1482, 0.018, period_s=0.01), DELAY, step=StepConfig(duration_s=3.0))
+    res = loop.run(reference_m=_step)
+    cmd = res.l_c_dot_cmd_m_s
+    k = np.arange(cmd.size)
+    assert np.all(cmd[k % 10 != 0] == cmd[(k - k % 10)][k % 10 != 0])
+    assert np.abs(np.diff(cmd)).max() > 0
+
+
+def test_unstable_loop_is_reported_diverged():
+    """PI of Eq. (31) (ki = 1) with the 0.3 s delay is unstable; without delay it is stable."""
+    eq31 = ControllerConfig.pi(paper.EQ31_KP, paper.EQ31_KI)
+    res = simulate("published", eq31, DELAY, step=StepConfig(duration_s=60.0, divergence_bound_m=10.0), reference_m=_step)
+    assert res.diverged
+    assert 1.0 < res.diverged_at_s < 60.0
+    assert res.t_s[-1] < res.diverged_at_s
+    assert all(np.all(np.isfinite(getattr(res, c))) for c in res.to_dataframe().columns)
+    stable = simulate("published", eq31, ActuatorConfig(delay_s=0.0), step=StepConfig(duration_s=20.0), reference_m=_step)
+    assert not stable.diverged and abs(stable.error_m[-1]) < 1e-4  # settling, 20 s
+
+
+def test_same_seed_same_result_and_batch_matches_single_runs():
+    loop = prepare("published", EQ30, DELAY, SensorConfig(noise_std_m=0.01, period_s=0.01, lowpass_cutoff_hz=2.0),
+                   StepConfig(duration_s=8.0))
+    terrains = [TrapezoidBlocks(height_m=h, count=1, start_m=3.0) for h in (0.1, 0.2, 0.3)]
+    travel = Travel(2.0, header_only=True)
+    a = loop.run(0.25, terrains[0], travel, seed=7)
+    b = loop.run(0.25, terrains[0], travel, seed=7)
+    c = loop.run(0.25, terrains[0], travel, seed=8)
+    np.testing.assert_array_equal(a.h_m, b.h_m)
+    assert np.max(np.abs(a.h_m - c.h_m)) > 0
+    batch = loop.run_batch(terrains, travel, reference_m=0.25, seeds=[7, 1, 2])
+    for i, terrain in enumerate(terrains):
+        single = loop.run(0.25, terrain, travel, seed=[7, 1, 2][i]).metrics
+        np.testing.assert_allclose(batch.metrics[i], np.array(list(single.__dict__.values()), dtype=float))
+    assert list(batch.to_dataframe().columns[:2]) == ["rms_error_m", "max_abs_error_m"]
+
+
+def test_ground_strikes_located_in_time_and_distance():
+    """A 0.3 m step reaches the header (set 0.2 m above ground) at x = 10 m, t = 10 / 4 s."""
+    res = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=8.0),
+                   reference_m=0.2, terrain=Step(0.3, at_m=10.0), travel=Travel(4.0, header_only=True))
+    strikes = res.strikes
+    assert strikes.count == 1 == res.metrics.ground_strikes
+    assert strikes.t_s[0] == pytest.approx(2.5, abs=1e-3)
+    assert strikes.x_m[0] == pytest.approx(10.0, abs=4e-3)
+    assert res.metrics.min_height_m == pytest.approx(-0.1, abs=0.02)
+    df = res.to_dataframe()
+    for col in ("t_s", "h_m", "h_ref_m", "ground_m", "error_m", "l_c_dot_m_s", "current_a"):
+        assert col in df.columns
+    np.testing.assert_allclose(df["error_m"], df["h_ref_m"] - df["h_m"])
+
+
+def test_valve_series_has_unit_static_gain():
+    sys = actuated(published(), 2 * np.pi * 10.0, 0.7)
+    # the valve output (second output) settles to the command: C_v (-A)^-1 B restricted to the valve
+    av = sys.a[:2, :2]
+    bv = sys.b[:2, 0]
+    assert (sys.c_out[1, :2] @ np.linalg.solve(-av, bv)) == pytest.approx(1.0)
