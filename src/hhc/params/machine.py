@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = ["MachineParams", "PAPER_COMBINE", "field_info"]
 
@@ -69,7 +69,13 @@ class MachineParams(BaseModel):
         26300.0, "N s/m", "Table I (printed as kg/s)", "rear tire damping b_r", ge=0
     )
     a_m: float = _field(
-        2.0, "m", "Table I", "front axle ahead of the body centre of gravity, a", gt=0
+        2.9,
+        "m",
+        "calibrated: the one table change that lets the nonlinear model's poles match "
+        "Eq. (20) with Table I's masses, inertias and tires (seed notes; "
+        "hhc.analysis.calibration.FIXED_CHANGES), Table I printed 2.0",
+        "front axle ahead of the body centre of gravity, a",
+        gt=0,
     )
     b_m: float = _field(
         1.3, "m", "Table I", "rear axle behind the body centre of gravity, b", gt=0
@@ -86,6 +92,51 @@ class MachineParams(BaseModel):
     l_ins_m: float = _field(0.8, "m", "Table I", "cylinder mount side l_ins", gt=0)
     l_h_m: float = _field(4.6, "m", "Table I", "pivot A to header tip, l_h", gt=0)
     l_f_m: float = _field(1.7, "m", "Table I", "header-side linkage length l_f", gt=0)
+
+    # --- geometry the text leaves open (nonlinear model, Eqs. 1-9) ----------------------
+    gamma_0_rad: float = _field(
+        1.519356,
+        "rad",
+        "calibrated: hhc.analysis.calibration.calibrate() fits the linearization to Eq. (20); "
+        "Table II printed gamma + beta + theta = 1.4054",
+        "cylinder triangle angle gamma at beta + theta = 0: Eqs. (3) and (10) give "
+        "gamma = gamma_0 - beta - theta, gamma_0 = pi - zeta_c - alpha_0",
+        gt=0,
+        lt=2 * math.pi,
+    )
+    tip_offset_m: float = _field(
+        0.0,
+        "m",
+        "chosen: the tip is the l_h point of Table I (Eq. 9 read as h = z_A - l_h sin(beta + "
+        "zeta_h)); hhc.analysis.calibration keeps it fixed (the Eq. 20 fit is nearly flat in it)",
+        "header tip (height sensor) offset from the l_h point, perpendicular to the l_h line "
+        "in the header frame, positive downward",
+        ge=-5,
+        le=5,
+    )
+    l_c_min_m: float = _field(
+        1.839,
+        "m",
+        "chosen: not in the text; header heights about -0.3 m to 1.5 m over the stroke",
+        "shortest cylinder length (stroke limit)",
+        gt=0,
+    )
+    l_c_max_m: float = _field(
+        2.108,
+        "m",
+        "chosen: not in the text; header heights about -0.3 m to 1.5 m over the stroke",
+        "longest cylinder length (stroke limit)",
+        gt=0,
+    )
+    h_set_m: float = _field(
+        0.2,
+        "m",
+        "chosen: tip about 0.2 m above ground at the operating point (seed notes); "
+        "Table II does not close",
+        "header height set point of the default operating point",
+        gt=-5,
+        lt=10,
+    )
 
     # --- electro-hydraulics (Eqs. 21-23, Section III-A) --------------------------------
     k_hydr_m_s_A: float = _field(
@@ -111,6 +162,20 @@ class MachineParams(BaseModel):
     )
     g_m_s2: float = _field(9.81, "m/s^2", "standard gravity", "gravitational acceleration", gt=0)
 
+    @model_validator(mode="after")
+    def _check_geometry(self) -> MachineParams:
+        lo, hi = abs(self.l_ins_m - self.l_f_m), self.l_ins_m + self.l_f_m
+        if not lo < self.l_c_min_m < self.l_c_max_m < hi:
+            raise ValueError(
+                f"need |l_ins - l_f| = {lo:.6g} < l_c_min_m < l_c_max_m < l_ins + l_f = "
+                f"{hi:.6g} m (the cylinder triangle must close over the stroke)"
+            )
+        if self.I_h_kg_m2 <= self.m_h_kg * self.l_cgh_m**2:
+            raise ValueError(
+                "I_h_kg_m2 (about A) must exceed m_h_kg * l_cgh_m^2 (its parallel-axis part)"
+            )
+        return self
+
     # --- derived quantities ------------------------------------------------------------
     @property
     def valve_omega_rad_s(self) -> float:
@@ -121,6 +186,26 @@ class MachineParams(BaseModel):
     def total_mass_kg(self) -> float:
         """Body plus header mass, kg."""
         return self.m_com_kg + self.m_h_kg
+
+    @property
+    def body_cg_height_m(self) -> float:
+        """Body CG height above flat ground with unloaded tires and theta = 0, m.
+
+        The pivot A is then at the height h0 (Table I), so this is h0 + l_t1 sin(phi_t1).
+        """
+        return self.h0_m + self.l_t1_m * math.sin(self.phi_t1_rad)
+
+    @property
+    def cylinder_base_angle_rad(self) -> float:
+        """Direction (counter-clockwise from x, body frame) from A to the cylinder base, rad.
+
+        Table I places the base at l_t2, phi_t2 from the body CG, but that point is not
+        l_ins from A. The model keeps l_ins and takes only the direction from A towards
+        the (l_t2, phi_t2) point. It sets the reported force directions, not the dynamics.
+        """
+        dx = self.l_t2_m * math.cos(self.phi_t2_rad) - self.l_t1_m * math.cos(self.phi_t1_rad)
+        dz = -self.l_t2_m * math.sin(self.phi_t2_rad) + self.l_t1_m * math.sin(self.phi_t1_rad)
+        return math.atan2(dz, dx)
 
     @property
     def wheelbase_m(self) -> float:
