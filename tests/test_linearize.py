@@ -124,3 +124,23 @@ def test_other_heights_linearize():
         lin = linearize(h, PARAMS)
         assert lin.operating_point.h_m == pytest.approx(h, abs=1e-9)
         assert lin.order == 5
+
+
+def test_operating_point_study():
+    from hhc.analysis.operating_points import operating_point_study
+
+    study = operating_point_study([0.1, PARAMS.h_set_m, 1.0], PARAMS)
+    rows = study.to_rows()
+    assert [r["height_m"] for r in rows] == [0.1, PARAMS.h_set_m, 1.0]
+    ref = linearize(PARAMS.h_set_m, PARAMS)
+    assert rows[1]["hf_gain"] == pytest.approx(ref.hf_gain, rel=1e-12)
+    assert rows[1]["lf_gain"] == pytest.approx(ref.lf_gain, rel=1e-12)
+    # extending the cylinder moves gamma away from the minimum of dgamma/dl_c: more gain
+    assert rows[0]["hf_gain"] < rows[1]["hf_gain"] < rows[2]["hf_gain"]
+    assert {"pole1_hz", "pole2_damping", "zero2_hz"} <= set(rows[0])
+    assert study.l_c_m[0] < study.l_c_m[2]
+
+
+def test_low_frequency_gain_near_eq20(lin):
+    """Not fitted: s P(s) at s = 0 against Eq. (20)'s 6.27; within 5 % (seed notes found +8 %)."""
+    assert lin.lf_gain == pytest.approx(6.2687, rel=0.05)

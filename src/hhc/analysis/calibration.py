@@ -113,7 +113,7 @@ def calibration_report(params: MachineParams | None = None, height_m: float | No
     rows += _mode_residuals("zero", lin.zeros, paper.EQ20_ZEROS)
     rows.append(Residual("high-frequency gain", paper.EQ20_GAIN, lin.hf_gain,
                          lin.hf_gain / paper.EQ20_GAIN - 1, TOLERANCES["hf_gain_rel"], "relative"))
-    lf_model = _low_frequency_gain(lin.zeros, lin.poles, lin.hf_gain)
+    lf_model = lin.lf_gain
     lf_eq20 = _low_frequency_gain(paper.EQ20_ZEROS, paper.EQ20_POLES, paper.EQ20_GAIN)
     rows.append(Residual("low-frequency gain of s P(s) (not fitted)", lf_eq20, lf_model,
                          lf_model / lf_eq20 - 1, float("inf"), "relative"))
@@ -121,6 +121,7 @@ def calibration_report(params: MachineParams | None = None, height_m: float | No
 
 
 def _low_frequency_gain(zeros, poles, gain) -> float:
+    """s P(s) at s = 0 of a factored plant with one integrator (Eq. 20: 6.27)."""
     nz = np.prod([-complex(z) for z in zeros])
     poles = sorted((complex(p) for p in poles), key=abs)[1:]  # drop the integrator
     npl = np.prod([-p for p in poles])

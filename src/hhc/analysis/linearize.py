@@ -105,6 +105,16 @@ class Linearization:
         return control.tf(self.plant)
 
     @property
+    def lf_gain(self) -> float:
+        """Low-frequency gain of s P(s) for the velocity input (Eq. 20: 6.27 m/m).
+
+        The high-frequency gain times the zeros over the poles, the integrator excluded.
+        """
+        poles = sorted((complex(p) for p in self.poles), key=abs)[1:]
+        return float(np.real(self.hf_gain * np.prod([-z for z in self.zeros])
+                             / np.prod([-p for p in poles])))
+
+    @property
     def order(self) -> int:
         """Order of a minimal realization of the SISO plant."""
         return minimal_order(self.plant)
