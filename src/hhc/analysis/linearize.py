@@ -108,8 +108,11 @@ class Linearization:
     def lf_gain(self) -> float:
         """Low-frequency gain of s P(s) for the velocity input (Eq. 20: 6.27 m/m).
 
-        The high-frequency gain times the zeros over the poles, the integrator excluded.
+        The high-frequency gain times the zeros over the poles, the integrator excluded;
+        NaN for the force input (no integrator, different units).
         """
+        if self.actuator != "velocity":
+            return float("nan")
         poles = sorted((complex(p) for p in self.poles), key=abs)[1:]
         return float(np.real(self.hf_gain * np.prod([-z for z in self.zeros])
                              / np.prod([-p for p in poles])))
