@@ -35,6 +35,9 @@ CH_V = 6  # actual cylinder velocity, m/s
 CH_CURRENT = 7  # valve current command after the current limit, A
 N_CHANNELS = 8
 
+#: States below this magnitude are set to zero (far below any physical resolution).
+_TINY = 1e-200
+
 METRIC_NAMES = (
     "rms_error_m",
     "max_abs_error_m",
@@ -62,22 +65,6 @@ def _derivative(kind, a, b, e, x, u, w, dx):
 
 
 @njit(cache=True)
-def _zoh_step(ad, bd, ed, x, u, w, xn):
-    """Exact zero-order hold: x+ = Ad x + Bd u + Ed w (kind PLANT_LINEAR_ZOH)."""
-    n = x.shape[0]
-    nw = w.shape[0]
-    for i in range(n):
-        s = bd[i] * u
-        for j in range(n):
-            s += ad[i, j] * x[j]
-        for j in range(nw):
-            s += ed[i, j] * w[j]
-        xn[i] = s
-    for i in range(n):
-        x[i] = xn[i]
-
-
-@njit(cache=True)
 def _rk4_step(kind, a, b, e, x, u, w, dt, k1, k2, k3, k4, tmp):
     """Classic RK4 with u and w held over the step (kind PLANT_LINEAR_RK4 and nonlinear plants)."""
     n = x.shape[0]
@@ -92,7 +79,8 @@ def _rk4_step(kind, a, b, e, x, u, w, dt, k1, k2, k3, k4, tmp):
         tmp[i] = x[i] + dt * k3[i]
     _derivative(kind, a, b, e, tmp, u, w, k4)
     for i in range(n):
-        x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        xi = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        x[i] = xi if abs(xi) > _TINY else 0.0
 
 
 @njit(cache=True)
@@ -140,6 +128,9 @@ def run_loop(
     o += n
     e = pp[o : o + n * nw].reshape((n, nw))
     o += n * nw
+    # ZOH steps read the transposes (contiguous columns of Ad, Ed)
+    a_t = np.ascontiguousarray(a.T)
+    e_t = np.ascontiguousarray(e.T)
     c_h = pp[o : o + n]
     o += n
     c_v = pp[o : o + n]
@@ -246,7 +237,21 @@ def run_loop(
             for j in range(nw):
                 w[j] = ground_w[k, j]
             if kind == 0:
-                _zoh_step(a, b, e, x, u_act, w, xn)
+                # exact ZOH x+ = Ad x + Bd u + Ed w, written out here: a call per step would
+                # cost reference counting of its array arguments, more than the step itself;
+                # column-wise (axpy) sums over Ad^T let the CPU overlap the additions
+                for i in range(n):
+                    xn[i] = b[i] * u_act
+                for j in range(n):
+                    xj = x[j]
+                    for i in range(n):
+                        xn[i] += a_t[j, i] * xj
+                for j in range(nw):
+                    wj = ground_w[k, j]
+                    for i in range(n):
+                        xn[i] += e_t[j, i] * wj
+                for i in range(n):
+                    x[i] = xn[i] if abs(xn[i]) > _TINY else 0.0
             else:
                 _rk4_step(kind, a, b, e, x, u_act, w, dt, k1, k2, k3, k4, tmp)
     return n_steps + 1, False
