@@ -46,21 +46,27 @@ __all__ = [
     "limits_study",
 ]
 
-PlantKind = Literal["published", "linearized"]
-PLANT_KINDS: tuple[str, ...] = ("published", "linearized")
+PlantKind = Literal["published", "linearized", "nonlinear"]
+PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear")
 
 
 def plant_tf(kind: str = "published", params: MachineParams | None = None) -> control.TransferFunction:
     """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
 
     ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
-    to its minimal (order 5) transfer function.
+    to its minimal (order 5) transfer function; ``nonlinear`` is the nonlinear model of
+    Eqs. (1)-(16) linearized at the machine's set point ``h_set_m``.
     """
     params = params or MachineParams()
     if kind == "published":
         return published_plant()
-    if kind == "linearized":
-        full = control.tf(linearized_plant(params))
+    if kind in ("linearized", "nonlinear"):
+        if kind == "linearized":
+            full = control.tf(linearized_plant(params))
+        else:
+            from hhc.analysis.linearize import nonlinear_plant
+
+            full = control.tf(nonlinear_plant(params))
         return control.tf(control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h")
     raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
 

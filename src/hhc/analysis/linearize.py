@@ -18,6 +18,7 @@ import control
 import numpy as np
 
 from hhc.analysis.equilibrium import Equilibrium, equilibrium
+from hhc.analysis.modes import modes
 from hhc.models import multibody as mb
 from hhc.params.machine import MachineParams
 
@@ -26,7 +27,6 @@ __all__ = [
     "jacobians",
     "linearize",
     "minimal_order",
-    "modes",
     "nonlinear_plant",
 ]
 
@@ -123,33 +123,20 @@ class Linearization:
         return minimal_order(self.plant)
 
     def to_dict(self) -> dict[str, object]:
-        """Poles, zeros (as frequency/damping rows), gain and the operating point, JSON-ready."""
+        """Non-trivial poles and zeros (``wn_hz``, ``zeta``; one row per pair, as ``hhc
+        limits`` gives them), gains and the operating point, JSON-ready."""
+        lf = self.lf_gain
         return {
             "actuator": self.actuator,
-            "height_m": self.operating_point.h_m,
-            "l_c_m": self.operating_point.l_c_m,
-            "hf_gain": self.hf_gain,
+            "order": self.order,
             "relative_degree": self.relative_degree,
-            "poles": modes(self.poles),
-            "zeros": modes(self.zeros),
+            "hf_gain": self.hf_gain,
+            "lf_gain": lf if np.isfinite(lf) else None,
+            "poles": [m.to_dict() for m in modes(self.poles)],
+            "zeros": [m.to_dict() for m in modes(self.zeros)],
             "fd_error": self.fd_error,
+            "operating_point": self.operating_point.to_dict(),
         }
-
-
-def modes(roots) -> list[dict[str, float]]:
-    """Rows of real, imag, natural frequency (Hz) and damping ratio, one per root."""
-    rows = []
-    for r in np.asarray(roots, dtype=complex):
-        wn = abs(r)
-        rows.append(
-            {
-                "real": float(r.real),
-                "imag": float(r.imag),
-                "freq_hz": float(wn / (2 * np.pi)),
-                "damping": float(-r.real / wn) if wn > 0 else 1.0,
-            }
-        )
-    return rows
 
 
 def minimal_order(sys: control.StateSpace, tol: float = 1e-6) -> int:

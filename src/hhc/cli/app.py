@@ -7,7 +7,9 @@ from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
+import numpy as np
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -26,6 +28,12 @@ console = Console()
 class PlantChoice(str, Enum):
     published = "published"
     linearized = "linearized"
+    nonlinear = "nonlinear"
+
+
+class InputChoice(str, Enum):
+    velocity = "velocity"
+    force = "force"
 
 
 class ActuatorChoice(str, Enum):
@@ -68,7 +76,7 @@ def machine(machine: MachineOption = None, json_out: JsonOption = False) -> None
 @app.command()
 def limits(
     machine: MachineOption = None,
-    plant: Annotated[PlantChoice, typer.Option(help="Plant model: Eq. (20) or Eqs. (17)-(19).")] = PlantChoice.published,
+    plant: Annotated[PlantChoice, typer.Option(help="Plant: Eq. (20), Eqs. (17)-(19), or the nonlinear model linearized at h_set_m.")] = PlantChoice.published,
     actuator: Annotated[ActuatorChoice, typer.Option(help="Actuator: pure delay (Eq. 23) or valve + delay (Eq. 22).")] = ActuatorChoice.delay,
     out: Annotated[Path, typer.Option("--out", help="Directory for Figs. 10-12 (PNG and SVG).", file_okay=False)] = Path("hhc-out/limits"),
     json_out: JsonOption = False,
@@ -90,3 +98,152 @@ def limits(
         table.add_row(*row)
     console.print(table)
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
+
+
+def _modes_table(title: str, poles, zeros) -> Table:
+    table = Table(title=title)
+    for col in ("", "wn (Hz)", "zeta", "s (1/s)"):
+        table.add_column(col)
+    for label, modes in (("pole", poles), ("zero", zeros)):
+        for i, m in enumerate(modes, start=1):
+            table.add_row(f"{label} {i}", f"{m['wn_hz']:.4f}", f"{m['zeta']:.4f}", f"{m['re']:.4f} +- {abs(m['im']):.4f}i")
+    return table
+
+
+HeightOption = Annotated[
+    Optional[float],
+    typer.Option("--height", help="Header height set point, m (default: the machine's h_set_m)."),
+]
+
+
+@app.command()
+def linearize(
+    height: HeightOption = None,
+    machine: MachineOption = None,
+    actuator: Annotated[InputChoice, typer.Option("--input", help="Actuator input: cylinder velocity (flow valve) or force (pressure valve).")] = InputChoice.velocity,
+    json_out: JsonOption = False,
+) -> None:
+    """Linearize the nonlinear model (Eqs. 1-16) at a header height: poles, zeros, gains, operating point."""
+    from hhc.analysis.linearize import linearize as do_linearize
+
+    params = _machine(machine)
+    lin = do_linearize(height, params, actuator=actuator.value)
+    data = lin.to_dict()
+    if json_out:
+        _print_json(data)
+        return
+    op = data["operating_point"]
+    unit = "m/s" if actuator is InputChoice.velocity else "N"
+    console.print(_modes_table(f"linearization at h = {op['h_m']:.3f} m (input: cylinder {actuator.value}, {unit})",
+                               data["poles"], data["zeros"]))
+    gains = f"order {data['order']}, high-frequency gain {data['hf_gain']:.4f}"
+    if data["lf_gain"] is not None:
+        gains += f" (Eq. 20: 3.5832), low-frequency gain of sP(s) {data['lf_gain']:.4f} (Eq. 20: 6.27)"
+    console.print(gains)
+    table = Table(title="operating point (static equilibrium)")
+    table.add_column("quantity")
+    table.add_column("value")
+    for key, value in op.items():
+        if isinstance(value, float):
+            table.add_row(key, f"{value:.6g}")
+    console.print(table)
+
+
+def _toml_value(value: Any) -> str:
+    return json.dumps(value) if isinstance(value, str) else repr(float(value))
+
+
+@app.command()
+def calibrate(
+    machine: MachineOption = None,
+    height: HeightOption = None,
+    write: Annotated[Optional[Path], typer.Option("--write", help="Write the calibrated machine as a TOML file.", dir_okay=False)] = None,
+    json_out: JsonOption = False,
+) -> None:
+    """Re-run the geometry fit of the nonlinear model to Eq. (20) and report its residuals."""
+    from hhc.analysis.calibration import FIXED_CHANGES, calibrate as do_calibrate, table_ii_comparison
+
+    params = _machine(machine)
+    result = do_calibrate(params, height_m=height)
+    table_ii = table_ii_comparison(result.params, height)
+    if write is not None:
+        fields = {"name": result.params.name, **FIXED_CHANGES, **result.values}
+        write.parent.mkdir(parents=True, exist_ok=True)
+        write.write_text("".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items()), encoding="utf-8")
+    if json_out:
+        _print_json({"success": result.success, "cost": result.cost, "fixed": FIXED_CHANGES,
+                     "fitted": result.values,
+                     "residuals": [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                                    for k, v in r.items()} for r in result.to_rows()],
+                     "table_ii": table_ii})
+        return
+    console.print(f"fixed departures from Table I: {FIXED_CHANGES}")
+    console.print(f"fitted: {', '.join(f'{k} = {v:.6g}' for k, v in result.values.items())} "
+                  f"(cost {result.cost:.4g}, {'converged' if result.success else 'NOT within tolerance'})")
+    table = Table(title="residuals against Eq. (20)")
+    for col in ("target", "Eq. (20)", "model", "error", "tolerance", "ok"):
+        table.add_column(col)
+    for r in result.to_rows():
+        rel = r["kind"] == "relative"
+        err = f"{100 * r['error']:+.2f} %" if rel else f"{r['error']:+.4f}"
+        tol = "not fitted" if not np.isfinite(r["tolerance"]) else (f"{100 * r['tolerance']:.0f} %" if rel else f"{r['tolerance']:.3f}")
+        table.add_row(r["name"], f"{r['eq20']:.4f}", f"{r['model']:.4f}", err, tol, "yes" if r["ok"] else "NO")
+    console.print(table)
+    table = Table(title="Table II (printed) against the model's equilibrium")
+    for col in ("symbol", "Table II", "model", "difference"):
+        table.add_column(col)
+    for r in table_ii:
+        fmt = (lambda v: "-" if v is None else f"{v:.6g}")
+        table.add_row(r["symbol"], fmt(r["table_ii"]), fmt(r["model"]), fmt(r["difference"]))
+    console.print(table)
+    if write is not None:
+        console.print(f"calibrated machine written to {write}")
+
+
+def _heights(spec: str) -> np.ndarray:
+    from hhc.errors import InputError
+
+    try:
+        parts = [float(p) for p in spec.split(":")]
+    except ValueError:
+        raise InputError(f"--heights = {spec!r}: expected START:STOP:COUNT in m, e.g. 0.1:1.0:10") from None
+    if len(parts) != 3 or not all(np.isfinite(parts)) or parts[2] < 1 or parts[2] != int(parts[2]) or parts[1] < parts[0]:
+        raise InputError(f"--heights = {spec!r}: expected START:STOP:COUNT in m with STOP >= START and a whole COUNT >= 1")
+    return np.linspace(parts[0], parts[1], int(parts[2]))
+
+
+@app.command("operating-points")
+def operating_points(
+    machine: MachineOption = None,
+    heights: Annotated[str, typer.Option(help="Header heights START:STOP:COUNT, m.")] = "0.1:1.0:10",
+    out: Annotated[Path, typer.Option("--out", help="Directory for the figure (PNG and SVG).", file_okay=False)] = Path("hhc-out/operating-points"),
+    json_out: JsonOption = False,
+) -> None:
+    """How poles, zeros, gains and the limits move with header height (nonlinear model)."""
+    from hhc.analysis.operating_points import operating_point_study
+    from hhc.plotting.operating_points import plot_operating_points
+    from hhc.plotting.limits import save_figure
+
+    params = _machine(machine)
+    study = operating_point_study(_heights(heights), params)
+    rows = study.to_rows()
+    out.mkdir(parents=True, exist_ok=True)
+    figures = save_figure(plot_operating_points(study), out, "operating_points")
+    if json_out:
+        _print_json({"rows": rows, "figures": [str(p) for p in figures]})
+        return
+    mode_cols = [("height_m", "h (m)"), ("pole1_hz", "p1 Hz"), ("pole1_damping", "p1 zeta"),
+                 ("pole2_hz", "p2 Hz"), ("pole2_damping", "p2 zeta"), ("zero1_hz", "z1 Hz"),
+                 ("zero1_damping", "z1 zeta"), ("zero2_hz", "z2 Hz"), ("zero2_damping", "z2 zeta")]
+    limit_cols = [("height_m", "h (m)"), ("l_c_m", "l_c (m)"), ("hf_gain", "hf gain"), ("lf_gain", "lf gain"),
+                  ("pi_eq30_bandwidth_hz", "BW 0 dB (Hz)"), ("pi_eq30_bandwidth_3db_hz", "BW -3 dB (Hz)"),
+                  ("pi_eq30_ms", "Ms"), ("pi_eq30_delay_margin_s", "DM (s)")]
+    for title, cols in (("poles (p) and zeros (z) of P(s), slowest pair first", mode_cols),
+                        ("gains of sP(s) and the limits of the PI of Eq. (30) with the delay", limit_cols)):
+        table = Table(title=title, box=box.SIMPLE_HEAD)
+        for _, head in cols:
+            table.add_column(head, justify="right")
+        for r in rows:
+            table.add_row(*(f"{r[c]:.3f}" for c, _ in cols))
+        console.print(table)
+    console.print(f"figure: {figures[0]}")

@@ -32,7 +32,9 @@ def format_validation_error(
     key = ".".join(str(p) for p in first["loc"]) or "<root>"
     if first["type"] == "extra_forbidden":
         return f"{source}: unknown key '{key}' (value {_show(first['input'])}); expected one of the known keys (see `hhc machine`)"
-    top = str(first["loc"][0]) if first["loc"] else key
+    if not first["loc"]:  # a check across fields (model validator)
+        return f"{source}: {first['msg']}"
+    top = str(first["loc"][0])
     return f"{source}: key '{key}' = {_show(first['input'])}: expected {expected(top)} ({first['msg'].lower()})"
 
 

@@ -13,7 +13,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.limits import LimitsStudy
     from hhc.analysis.root_locus import RootLocus
 
-__all__ = ["plot_root_locus", "plot_sensitivity", "write_limits_figures"]
+__all__ = ["plot_root_locus", "plot_sensitivity", "save_figure", "write_limits_figures"]
 
 _MARK_STYLES = ("o", "s", "^", "D")
 
@@ -82,7 +82,8 @@ def plot_sensitivity(resp: SensitivityResponse, ax=None, show_t: bool = True,
     return ax
 
 
-def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+    """Save ``fig`` as ``stem``.png and ``stem``.svg in ``out_dir``; return the paths."""
     paths = []
     for ext in ("png", "svg"):
         path = out_dir / f"{stem}.{ext}"
@@ -101,19 +102,19 @@ def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
 
     fig = Figure(figsize=(7.5, 5.5))
     plot_root_locus(study.root_locus, ax=fig.add_subplot())
-    written += _save(fig, out_dir, "fig10_root_locus")
+    written += save_figure(fig, out_dir, "fig10_root_locus")
 
     p_case = study.case("P-")
     fig = Figure(figsize=(7.5, 5))
     plot_sensitivity(p_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_P_BANDWIDTH_HZ,
                      bandwidth_hz=p_case.bandwidth_hz, bandwidth_3db_hz=p_case.bandwidth_3db_hz,
                      title=f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)")
-    written += _save(fig, out_dir, "fig11_sensitivity_p")
+    written += save_figure(fig, out_dir, "fig11_sensitivity_p")
 
     pi_case = study.case("PI-eq30")
     fig = Figure(figsize=(7.5, 5))
     plot_sensitivity(pi_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
                      bandwidth_hz=pi_case.bandwidth_hz, bandwidth_3db_hz=pi_case.bandwidth_3db_hz,
                      title=f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)")
-    written += _save(fig, out_dir, "fig12_sensitivity_pi_delay")
+    written += save_figure(fig, out_dir, "fig12_sensitivity_pi_delay")
     return written
