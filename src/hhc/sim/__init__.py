@@ -2,6 +2,7 @@
 
 from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
 from hhc.sim.engine import Loop, as_plant, prepare, simulate
+from hhc.sim.kernel import numba_threads
 from hhc.sim.plant import PLANT_LINEAR_RK4, PLANT_LINEAR_ZOH, LinearPlant, linearized, published
 from hhc.sim.result import BatchResult, RunMetrics, SimulationResult, Strikes
 
@@ -14,6 +15,7 @@ __all__ = [
     "prepare",
     "simulate",
     "as_plant",
+    "numba_threads",
     "LinearPlant",
     "published",
     "linearized",

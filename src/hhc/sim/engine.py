@@ -217,12 +217,14 @@ class Loop:
         diverged_at = np.empty(n_runs)
         n_w = len(self.plant.ground_inputs)
         x0 = np.zeros(self.dims[1])
-        for lo in range(0, n_runs, chunk_runs):
-            hi = min(n_runs, lo + chunk_runs)
-            g_h = np.empty((hi - lo, n + 1))
-            g_w = np.empty((hi - lo, n + 1, n_w))
-            noise = np.empty((hi - lo, self.n_sensor_samples))
-            h0s = np.empty(hi - lo)
+        chunk = max(1, min(chunk_runs, n_runs))
+        g_h_buf = np.empty((chunk, n + 1))
+        g_w_buf = np.empty((chunk, n + 1, n_w))
+        noise_buf = np.empty((chunk, self.n_sensor_samples))
+        h0_buf = np.empty(chunk)
+        for lo in range(0, n_runs, chunk):
+            hi = min(n_runs, lo + chunk)
+            g_h, g_w, noise, h0s = g_h_buf[: hi - lo], g_w_buf[: hi - lo], noise_buf[: hi - lo], h0_buf[: hi - lo]
             for i in range(lo, hi):
                 ground = self.ground_series(terrains[i], travel)
                 g_h[i - lo] = ground.z_header_m
@@ -235,7 +237,7 @@ class Loop:
             m, d = kernel.run_batch(
                 self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
                 self.delay_steps, n, self.step.dt_s, h_ref, g_h, g_w, noise, float(h0s[0]), x0,
-                self.step.divergence_bound_m, band_m,
+                self.step.divergence_bound_m, band_m, kernel.numba_threads(),
             )
             metrics[lo:hi] = m
             diverged_at[lo:hi] = d

@@ -161,6 +161,9 @@ def run_loop(
     w = np.zeros(nw)
     ring = np.zeros(delay_steps + 1)
     ring_len = delay_steps + 1
+    slot = 0  # ring slot of step k (k mod ring_len), kept by counting: no division per step
+    sensor_count = 0  # steps until the next sensor sample
+    ctrl_count = 0  # steps until the next controller sample
 
     meas = 0.0
     i_noise = 0
@@ -179,7 +182,8 @@ def run_loop(
             return k, True
         h = initial_height_m + h_abs - ground_h[k]
 
-        if k % sensor_every == 0:
+        if sensor_count == 0:
+            sensor_count = sensor_every
             m = h + noise[i_noise]
             i_noise += 1
             if first:
@@ -187,7 +191,8 @@ def run_loop(
             else:
                 meas = sensor_a * meas + (1.0 - sensor_a) * m
 
-        if k % ctrl_every == 0:
+        if ctrl_count == 0:
+            ctrl_count = ctrl_every
             err = h_ref[k] - meas
             in_zone = abs(err) <= dead_zone
             e_c = 0.0 if in_zone else err
@@ -218,8 +223,14 @@ def run_loop(
                     integral += ki * err * t_ctrl
             first = False
 
-        ring[k % ring_len] = v_cmd
-        u_act = ring[(k + 1) % ring_len] if delay_steps > 0 else v_cmd
+        sensor_count -= 1
+        ctrl_count -= 1
+        # the slot after k's holds the command of step k - delay_steps (zero before t = T)
+        ring[slot] = v_cmd
+        slot += 1
+        if slot == ring_len:
+            slot = 0
+        u_act = ring[slot]
 
         v_act = d_v * u_act
         for j in range(n):
@@ -345,8 +356,9 @@ def run_batch(
     x0,
     bound_m,
     band_m,
+    n_threads,
 ):
-    """Many runs in parallel (``prange``); returns per-run metrics and divergence.
+    """Many runs in parallel (``prange``, ``n_threads`` blocks); returns per-run metrics and divergence.
 
     ``ground_h`` (n_runs, n_steps + 1), ``ground_w`` (n_runs, n_steps + 1, n_w) and
     ``noise`` (n_runs, n_samples) hold each run's inputs; the rest is shared.
@@ -355,15 +367,18 @@ def run_batch(
     n_runs = ground_h.shape[0]
     metrics = np.empty((n_runs, len(METRIC_NAMES)))
     diverged_at = np.full(n_runs, np.nan)
-    for r in prange(n_runs):
+    # runs split into one block per thread; each block reuses one recording buffer
+    n_blocks = max(1, min(n_runs, n_threads))
+    for blk in prange(n_blocks):
         out = np.empty((N_CHANNELS, n_steps + 1))
-        n_rec, div = run_loop(
-            dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
-            h_ref, ground_h[r], ground_w[r], noise[r], initial_height_m, x0, bound_m, out,
-        )
-        metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
-        if div:
-            diverged_at[r] = n_rec * dt
+        for r in range(blk * n_runs // n_blocks, (blk + 1) * n_runs // n_blocks):
+            n_rec, div = run_loop(
+                dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
+                h_ref, ground_h[r], ground_w[r], noise[r], initial_height_m, x0, bound_m, out,
+            )
+            metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
+            if div:
+                diverged_at[r] = n_rec * dt
     return metrics, diverged_at
 
 
