@@ -182,3 +182,33 @@ def test_valve_series_has_unit_static_gain():
     av = sys.a[:2, :2]
     bv = sys.b[:2, 0]
     assert (sys.c_out[1, :2] @ np.linalg.solve(-av, bv)) == pytest.approx(1.0)
+
+
+def test_anti_windup_limits_overshoot_under_velocity_saturation():
+    """A 0.3 m step with a 0.01 m/s cylinder limit: the integrator winds up without anti-windup."""
+    act = ActuatorConfig(delay_s=0.3, velocity_limit_m_s=0.01)
+    peak = {}
+    for aw in ("none", "clamping", "back-calculation"):
+        ctrl = ControllerConfig.pi(0.1482, 0.05, anti_windup=aw, tracking_time_s=0.5)
+        res = simulate("published", ctrl, act, step=StepConfig(duration_s=40.0), reference_m=lambda t: _step(t, 1.0, 0.3))
+        assert np.max(np.abs(res.l_c_dot_m_s)) <= 0.01 + 1e-15
+        peak[aw] = res.h_m.max() - 0.3
+    assert peak["none"] > 0.1  # windup: a large overshoot
+    assert peak["clamping"] < 0.03 and peak["back-calculation"] < 0.03
+
+
+def test_sensor_sample_and_hold_and_pid_runs():
+    sensor = SensorConfig(period_s=0.01, noise_std_m=0.002, lowpass_cutoff_hz=5.0)
+    pid = ControllerConfig(kind="pid", kp_m_s_per_m=0.1482, ki_m_s_per_m_s=0.018, kd_m_s_per_m_per_s=0.02)
+    res = simulate("published", pid, DELAY, sensor, StepConfig(duration_s=20.0), reference_m=lambda t: _step(t, 1.0, 0.3))
+    k = np.arange(res.t_s.size)
+    held = res.h_measured_m[k % 10 != 0] == res.h_measured_m[k - k % 10][k % 10 != 0]
+    assert np.all(held)
+    assert not res.diverged and abs(res.error_m[-2000:]).max() < 0.01
+    # the filter smooths the noise: measured minus true height has a std below the raw 2 mm
+    assert np.std((res.h_measured_m - res.h_m)[-5000:]) < 0.002
+
+
+def test_delay_not_a_multiple_of_the_step_is_refused():
+    with pytest.raises(InputError, match="delay_s"):
+        prepare("published", EQ30, ActuatorConfig(delay_s=0.3005), step=StepConfig(dt_s=1e-3))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import control
 import numpy as np
@@ -79,10 +80,12 @@ class Loop:
     delay_steps: int
 
     # --- inputs -----------------------------------------------------------------------
-    @property
+    @cached_property
     def t_s(self) -> np.ndarray:
-        """Sample times 0, dt, ..., n_steps dt, s."""
-        return np.arange(self.step.n_steps + 1) * self.step.dt_s
+        """Sample times 0, dt, ..., n_steps dt, s (read-only; computed once per loop)."""
+        t = np.arange(self.step.n_steps + 1) * self.step.dt_s
+        t.setflags(write=False)
+        return t
 
     @property
     def n_sensor_samples(self) -> int:

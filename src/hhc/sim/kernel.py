@@ -202,7 +202,8 @@ def run_loop(
                 d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
                 meas_prev = meas
             u = kp * e_c + integral + d_term
-            current = _clip(u / k_hydr, i_lim)
+            i_raw = u / k_hydr
+            current = _clip(i_raw, i_lim)
             if abs(current) <= dead_band:
                 i_flow = 0.0
             elif current > 0.0:
@@ -212,7 +213,7 @@ def run_loop(
             v_cmd = _clip(k_hydr * i_flow, v_lim)
             if c_kind >= 1 and not in_zone:
                 # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
-                saturated = abs(u / k_hydr) > i_lim or abs(k_hydr * current) > v_lim
+                saturated = abs(i_raw) > i_lim or abs(k_hydr * current) > v_lim
                 u_sat = _clip(k_hydr * current, v_lim) if saturated else u
                 if aw == 1:
                     if not (saturated and err * u > 0.0):
