@@ -88,6 +88,11 @@ class Loop:
         return t
 
     @property
+    def x0(self) -> tuple[float, ...]:
+        """Initial state (rest, zero deviations) as a tuple: the kernel specializes on its length."""
+        return (0.0,) * int(self.dims[1])
+
+    @property
     def n_sensor_samples(self) -> int:
         return self.step.n_steps // self.sensor_every + 1
 
@@ -170,7 +175,7 @@ class Loop:
         n_rec, div = kernel.run_loop(
             self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
             self.delay_steps, n, self.step.dt_s, h_ref, np.ascontiguousarray(ground.z_header_m),
-            self._ground_inputs(ground), self._noise(seed), h0, np.zeros(self.dims[1]),
+            self._ground_inputs(ground), self._noise(seed), h0, self.x0,
             self.step.divergence_bound_m, out,
         )
         return SimulationResult(
@@ -219,7 +224,7 @@ class Loop:
         metrics = np.empty((n_runs, len(kernel.METRIC_NAMES)))
         diverged_at = np.empty(n_runs)
         n_w = len(self.plant.ground_inputs)
-        x0 = np.zeros(self.dims[1])
+        x0 = self.x0
         chunk = max(1, min(chunk_runs, n_runs))
         g_h_buf = np.empty((chunk, n + 1))
         g_w_buf = np.empty((chunk, n + 1, n_w))
