@@ -1,0 +1,74 @@
+"""Scenarios: validated, versioned TOML descriptions of simulated experiments (Section V).
+
+``load_scenario("paper-blocks")`` finds the newest shipped version
+(``data/paper-blocks-v1.toml``); ``"paper-blocks-v1"`` asks for one version; any other
+string is a path to a TOML file.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from hhc.errors import InputError
+from hhc.scenarios.runner import CaseResult, ScenarioResult, SweepResult, build_case, run_scenario
+from hhc.scenarios.schema import Scenario, apply_overrides, parse_override, parse_scenario
+
+__all__ = [
+    "Scenario",
+    "ScenarioResult",
+    "CaseResult",
+    "SweepResult",
+    "load_scenario",
+    "shipped_scenarios",
+    "run_scenario",
+    "build_case",
+    "parse_override",
+]
+
+_VERSIONED = re.compile(r"^(?P<name>[a-z0-9-]+?)-v(?P<version>\d+)$")
+
+
+def shipped_scenarios() -> dict[str, dict[int, Any]]:
+    """{name: {version: resource}} of the scenarios shipped with hhc."""
+    out: dict[str, dict[int, Any]] = {}
+    for entry in resources.files("hhc.scenarios").joinpath("data").iterdir():
+        m = _VERSIONED.match(entry.name.removesuffix(".toml")) if entry.name.endswith(".toml") else None
+        if m:
+            out.setdefault(m["name"], {})[int(m["version"])] = entry
+    return out
+
+
+def _read(name_or_path: str) -> tuple[str, str]:
+    shipped = shipped_scenarios()
+    m = _VERSIONED.match(name_or_path)
+    if name_or_path in shipped:
+        versions = shipped[name_or_path]
+        entry = versions[max(versions)]
+        return entry.read_text(encoding="utf-8"), f"scenario '{entry.name.removesuffix('.toml')}'"
+    if m and m["name"] in shipped and int(m["version"]) in shipped[m["name"]]:
+        entry = shipped[m["name"]][int(m["version"])]
+        return entry.read_text(encoding="utf-8"), f"scenario '{name_or_path}'"
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        try:
+            return path.read_text(encoding="utf-8"), f"scenario file '{path}'"
+        except OSError as err:
+            raise InputError(f"scenario file '{path}': cannot be read ({err.strerror})") from None
+    names = ", ".join(sorted(shipped))
+    raise InputError(f"scenario {name_or_path!r}: not a shipped scenario ({names}) nor a .toml file")
+
+
+def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None) -> tuple[Scenario, str]:
+    """Read, override (dotted keys) and validate a scenario; returns it and its label."""
+    text, source = _read(name_or_path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{source}: not valid TOML ({err})") from None
+    if overrides:
+        data = apply_overrides(data, overrides, f"{source} --set")
+    return parse_scenario(data, source), source

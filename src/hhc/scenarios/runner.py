@@ -1,0 +1,311 @@
+"""Running scenarios: from a validated :class:`~hhc.scenarios.schema.Scenario` to results.
+
+``time`` experiments drive the loop over the terrain and return one
+:class:`~hhc.sim.result.SimulationResult` per case. ``sine-sweep`` experiments (Fig. 9)
+run one closed loop per frequency with a sinusoidal reference on level ground, fit gain
+and phase of the height against the reference over whole cycles after settling, and set
+them beside the linear closed-loop frequency response T(j omega) with the delay exact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+
+from hhc.errors import InputError
+from hhc.analysis.limits import plant_tf
+from hhc.models.delayed import DelayedTF
+from hhc.models.hydraulics import velocity_command_path
+from hhc.models.testbed import testbed_plant
+from hhc.params.io import machine_from_mapping
+from hhc.params.machine import MachineParams
+from hhc.scenarios.schema import Scenario
+from hhc.sim import ActuatorConfig, ControllerConfig, LinearPlant, SensorConfig, StepConfig, prepare
+from hhc.sim.plant import linearized, published
+from hhc.sim.result import SimulationResult
+from hhc import terrain as tr
+
+__all__ = ["CaseResult", "SweepResult", "ScenarioResult", "run_scenario", "build_case"]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class CaseBuild:
+    """The objects one case is made of, ready to run."""
+
+    name: str
+    spec: Scenario
+    machine: MachineParams
+    plant: LinearPlant
+    plant_tf: control.TransferFunction
+    controller: ControllerConfig
+    actuator: ActuatorConfig
+    sensor: SensorConfig
+    step: StepConfig
+    terrain: tr.Terrain | None
+    travel: tr.Travel
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """Closed-loop gain and phase per frequency: simulated, and linear with exact delay."""
+
+    frequency_hz: np.ndarray
+    sim_gain_db: np.ndarray
+    sim_phase_deg: np.ndarray
+    linear_gain_db: np.ndarray
+    linear_phase_deg: np.ndarray
+    diverged_at_s: tuple[float | None, ...]
+    curve_frequency_hz: np.ndarray
+    curve_gain_db: np.ndarray
+    curve_phase_deg: np.ndarray
+
+    @property
+    def gain_error_db(self) -> np.ndarray:
+        return self.sim_gain_db - self.linear_gain_db
+
+    @property
+    def phase_error_deg(self) -> np.ndarray:
+        return (self.sim_phase_deg - self.linear_phase_deg + 180.0) % 360.0 - 180.0
+
+    def to_dataframe(self):
+        import pandas as pd
+
+        return pd.DataFrame(
+            {
+                "frequency_hz": self.frequency_hz,
+                "sim_gain_db": self.sim_gain_db,
+                "sim_phase_deg": self.sim_phase_deg,
+                "linear_gain_db": self.linear_gain_db,
+                "linear_phase_deg": self.linear_phase_deg,
+                "gain_error_db": self.gain_error_db,
+                "phase_error_deg": self.phase_error_deg,
+            }
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    """One case of a scenario: its time series (time experiments) or sweep (Fig. 9)."""
+
+    name: str
+    build: CaseBuild
+    result: SimulationResult | None = None
+    sweep: SweepResult | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """Metrics for JSON and tables (SI units in the keys)."""
+        out: dict[str, Any] = {"name": self.name, "plant": self.build.spec.plant.kind,
+                               "delay_s": self.build.actuator.delay_s}
+        if self.result is not None:
+            r = self.result
+            m = r.metrics
+            strikes = r.strikes
+            out.update(
+                rms_error_m=m.rms_error_m,
+                max_error_m=m.max_abs_error_m,
+                share_outside_band=m.share_outside_band,
+                band_m=r.band_m,
+                strikes=strikes.count,
+                strike_positions_m=[float(x) for x in strikes.x_m[:20]],
+                peak_cylinder_velocity_m_s=m.peak_l_c_dot_m_s,
+                valve_effort_a_s=m.valve_effort_a_s,
+                rms_current_a=m.rms_current_a,
+                valve_reversals=m.valve_reversals,
+                diverged=r.diverged,
+                diverged_at_s=r.diverged_at_s,
+            )
+        if self.sweep is not None:
+            s = self.sweep
+            out.update(
+                frequency_hz=s.frequency_hz.tolist(),
+                sim_gain_db=s.sim_gain_db.tolist(),
+                sim_phase_deg=s.sim_phase_deg.tolist(),
+                linear_gain_db=s.linear_gain_db.tolist(),
+                linear_phase_deg=s.linear_phase_deg.tolist(),
+                max_gain_error_db=float(np.max(np.abs(s.gain_error_db))),
+                max_phase_error_deg=float(np.max(np.abs(s.phase_error_deg))),
+                diverged=any(d is not None for d in s.diverged_at_s),
+                diverged_at_s=next((d for d in s.diverged_at_s if d is not None), None),
+            )
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioResult:
+    scenario: Scenario
+    cases: list[CaseResult] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario.name,
+            "version": self.scenario.version,
+            "experiment": self.scenario.experiment,
+            "cases": [c.summary() for c in self.cases],
+        }
+
+
+def _plant(kind: str, params: MachineParams) -> tuple[LinearPlant, control.TransferFunction]:
+    """The simulation plant and the transfer function the analysis uses for it."""
+    if kind == "published":
+        return published(), plant_tf("published", params)
+    if kind == "linearized":
+        return linearized(params), plant_tf("linearized", params)
+    if kind == "testbed":
+        tf = testbed_plant()
+        return LinearPlant.from_control(tf, name="test bed (Fig. 5)"), tf
+    raise InputError(f"plant.kind = {kind!r}: expected 'published', 'linearized' or 'testbed'")
+
+
+def _terrain(spec: Any) -> tr.Terrain | None:
+    kind = spec.kind
+    fields = spec.model_dump(exclude={"kind"})
+    if kind == "flat":
+        return None
+    if kind == "blocks":
+        return tr.TrapezoidBlocks(**fields)
+    if kind == "step":
+        return tr.Step(**fields)
+    if kind == "ramp":
+        return tr.Ramp(**fields)
+    if kind == "sine":
+        return tr.Sine(**fields)
+    if kind == "swept-sine":
+        return tr.SweptSine(**fields)
+    if kind == "iso8608":
+        return tr.iso8608_profile(fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"])
+    if kind == "csv":
+        return tr.read_terrain_csv(fields["path"], distance_unit=fields["distance_unit"],
+                                   elevation_unit=fields["elevation_unit"])
+    raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
+
+
+def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild:
+    """Turn a validated case into engine objects; every check runs before any simulation."""
+    params = machine_from_mapping(spec.machine, source=f"{source}: [machine]")
+    a = spec.actuator
+    actuator = ActuatorConfig.from_machine(
+        params,
+        delay_s=params.delay_s if a.delay_s is None else a.delay_s,
+        valve=a.valve,
+        current_limit_a=math.inf if a.current_limit_a is None else a.current_limit_a,
+        velocity_limit_m_s=math.inf if a.velocity_limit_m_s is None else a.velocity_limit_m_s,
+        dead_band_a=a.dead_band_a,
+    )
+    c = spec.controller
+    controller = ControllerConfig(
+        kind=c.kind, kp_m_s_per_m=c.kp_m_s_per_m, ki_m_s_per_m_s=c.ki_m_s_per_m_s,
+        kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s, derivative_filter_s=c.derivative_filter_s,
+        dead_zone_m=c.dead_zone_m, anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s,
+        period_s=c.period_s,
+    )
+    s = spec.sensor
+    sensor = SensorConfig(period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz)
+    step = StepConfig(duration_s=spec.duration_s, dt_s=spec.dt_s)
+    t = spec.travel
+    travel = tr.Travel.from_machine(params, t.speed_m_s, header_lead_m=t.header_lead_m,
+                                    header_only=t.header_only, start_m=t.start_m)
+    build = CaseBuild(name, spec, params, *_plant(spec.plant.kind, params), controller, actuator, sensor, step,
+                      _terrain(spec.terrain), travel)
+    prepare(build.plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
+    if spec.experiment == "sine-sweep" and spec.sweep is None:
+        raise InputError(f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)")
+    return build
+
+
+def _reference(spec: Scenario):
+    r = spec.reference
+    if r.step_to_m is None:
+        return r.height_m
+    return lambda t: np.where(t >= r.step_at_s, r.step_to_m, r.height_m)
+
+
+def linear_loop(build: CaseBuild) -> DelayedTF:
+    """The loop C(s) A(s) P(s) the sweep is compared with (A: delay and optional valve)."""
+    from hhc.controllers.pid import PID
+
+    c = build.controller
+    pid = PID(c.kp_m_s_per_m, c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
+              c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
+              c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0)
+    act = velocity_command_path(build.machine, "valve" if build.actuator.valve else "delay",
+                                delay_s=build.actuator.delay_s)
+    return act * pid.tf() * build.plant_tf
+
+
+def _fit_sine(t: np.ndarray, y: np.ndarray, f_hz: float) -> complex:
+    w = 2 * np.pi * f_hz
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t), t - t.mean()])
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    return complex(coef[0], coef[1])  # y ~ Im(X e^{jwt}) with X = a + j b
+
+
+def _run_sweep(build: CaseBuild, progress: Progress | None) -> SweepResult:
+    sw = build.spec.sweep
+    h0 = build.spec.reference.height_m
+    freqs = np.asarray(sw.frequencies_hz, dtype=float)
+    loop_tf = linear_loop(build)
+    gains, phases, div = [], [], []
+    for i, f in enumerate(freqs):
+        settle = max(sw.settle_cycles / f, sw.settle_min_s)
+        duration = settle + sw.measure_cycles / f
+        step = StepConfig(duration_s=round(duration / build.step.dt_s) * build.step.dt_s, dt_s=build.step.dt_s)
+        loop = prepare(build.plant, build.controller, build.actuator, build.sensor, step)
+        amp = sw.amplitude_m
+        res = loop.run(lambda t, f=f: h0 + amp * np.sin(2 * np.pi * f * t), seed=build.spec.sensor.seed,
+                       band_m=build.spec.band_m)
+        if res.diverged:
+            div.append(res.diverged_at_s)
+            gains.append(np.nan)
+            phases.append(np.nan)
+        else:
+            div.append(None)
+            keep = res.t_s >= step.duration_s - sw.measure_cycles / f
+            x_out = _fit_sine(res.t_s[keep], res.h_m[keep], f)
+            x_in = _fit_sine(res.t_s[keep], res.h_ref_m[keep], f)
+            ratio = x_out / x_in
+            gains.append(20 * np.log10(abs(ratio)))
+            phases.append(np.degrees(np.angle(ratio)))
+        if progress:
+            progress(build.name, i + 1, len(freqs))
+    # the linear closed loop on a dense grid that contains the sweep frequencies
+    dense = np.unique(np.concatenate([freqs, np.geomspace(freqs.min(), freqs.max(), 600)]))
+    t_dense = loop_tf.freqresp(2 * np.pi * dense)
+    t_dense = t_dense / (1 + t_dense)
+    phase_dense = np.degrees(np.unwrap(np.angle(t_dense)))
+    at = np.searchsorted(dense, freqs)
+    lin_phase = phase_dense[at]
+    # put the simulated phase on the same branch as the linear one
+    sim_phase = lin_phase + ((np.asarray(phases) - lin_phase + 180.0) % 360.0 - 180.0)
+    return SweepResult(freqs, np.asarray(gains), sim_phase, 20 * np.log10(np.abs(t_dense[at])), lin_phase,
+                       tuple(div), dense, 20 * np.log10(np.abs(t_dense)), phase_dense)
+
+
+def run_scenario(
+    scenario: Scenario,
+    source: str = "scenario",
+    progress: Progress | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> ScenarioResult:
+    """Build every case first (so bad input fails before any run), then run them in order.
+
+    ``overrides`` are dotted keys applied on top of every case (``hhc simulate --set``).
+    """
+    builds = [build_case(name, spec, source) for name, spec in scenario.case_specs(source, overrides)]
+    results = []
+    for b in builds:
+        if b.spec.experiment == "sine-sweep":
+            results.append(CaseResult(b.name, b, sweep=_run_sweep(b, progress)))
+        else:
+            loop = prepare(b.plant, b.controller, b.actuator, b.sensor, b.step)
+            res = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m)
+            results.append(CaseResult(b.name, b, result=res))
+            if progress:
+                progress(b.name, 1, 1)
+    return ScenarioResult(scenario, results)

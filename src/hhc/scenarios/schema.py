@@ -1,0 +1,308 @@
+"""The scenario file: what a simulated field run or test-bed experiment is made of.
+
+A scenario is a TOML file validated here (pydantic, unknown keys and NaN/inf refused). It
+names a plant, an actuator, a sensor, a controller, a reference, a terrain and the travel
+over it, and optionally several ``[[cases]]`` that each change some keys (dotted paths,
+the same mechanism as ``hhc simulate --set key=value``). Shipped scenarios carry a
+version in their file name (``paper-blocks-v1.toml``): a change of behaviour makes a new
+version, never a silent edit.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from hhc.errors import InputError
+
+__all__ = [
+    "Scenario",
+    "ScenarioCase",
+    "TerrainSpec",
+    "parse_scenario",
+    "apply_overrides",
+    "parse_override",
+    "validation_message",
+]
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegFloat = Annotated[float, Field(ge=0)]
+
+
+class PlantSpec(_Spec):
+    """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19) or ``testbed`` (Fig. 5: G/s)."""
+
+    kind: Literal["published", "linearized", "testbed"] = "published"
+
+
+class ActuatorSpec(_Spec):
+    """Valve and cylinder (Eqs. 21-23). Unset limits mean none."""
+
+    delay_s: NonNegFloat | None = Field(None, description="transport delay T, s; default the machine's delay_s")
+    valve: bool = Field(False, description="include the second-order valve of Eq. (22)")
+    current_limit_a: PositiveFloat | None = None
+    velocity_limit_m_s: PositiveFloat | None = None
+    dead_band_a: NonNegFloat = 0.0
+
+
+class SensorSpec(_Spec):
+    period_s: PositiveFloat | None = None
+    noise_std_m: NonNegFloat = 0.0
+    lowpass_cutoff_hz: PositiveFloat | None = None
+    seed: int = Field(0, ge=0, description="seed of the sensor noise")
+
+
+class ControllerSpec(_Spec):
+    """P (with dead zone), PI or PID; output is a cylinder velocity command (m/s)."""
+
+    kind: Literal["p", "pi", "pid"] = "pi"
+    kp_m_s_per_m: NonNegFloat = 0.1482
+    ki_m_s_per_m_s: NonNegFloat = 0.018
+    kd_m_s_per_m_per_s: NonNegFloat = 0.0
+    derivative_filter_s: NonNegFloat = 0.01
+    dead_zone_m: NonNegFloat = 0.0
+    anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping"
+    tracking_time_s: PositiveFloat = 1.0
+    period_s: PositiveFloat | None = None
+
+
+class ReferenceSpec(_Spec):
+    """Header height set point above the ground, m; a step from ``height_m`` to ``step_to_m``."""
+
+    height_m: float = Field(0.2, ge=-1, le=5)
+    step_to_m: float | None = Field(None, ge=-1, le=5)
+    step_at_s: NonNegFloat = 1.0
+
+
+class FlatTerrain(_Spec):
+    kind: Literal["flat"] = "flat"
+
+
+class BlocksTerrain(_Spec):
+    """Trapezoidal test blocks (Figs. 13-15); geometry chosen, the paper gives none."""
+
+    kind: Literal["blocks"]
+    height_m: float = Field(0.2, gt=-2, lt=2)
+    ramp_length_m: PositiveFloat = 1.0
+    top_length_m: NonNegFloat = 2.0
+    spacing_m: PositiveFloat = 10.0
+    count: int = Field(3, ge=1)
+    start_m: float = 5.0
+
+
+class StepTerrain(_Spec):
+    kind: Literal["step"]
+    height_m: float = Field(gt=-2, lt=2)
+    at_m: float = 0.0
+
+
+class RampTerrain(_Spec):
+    kind: Literal["ramp"]
+    height_m: float = Field(gt=-5, lt=5)
+    length_m: PositiveFloat
+    start_m: float = 0.0
+
+
+class SineTerrain(_Spec):
+    kind: Literal["sine"]
+    amplitude_m: float = Field(gt=-2, lt=2)
+    wavelength_m: PositiveFloat
+    start_m: float = 0.0
+
+
+class SweptSineTerrain(_Spec):
+    kind: Literal["swept-sine"]
+    amplitude_m: float = Field(gt=-2, lt=2)
+    start_cycles_m: PositiveFloat
+    end_cycles_m: PositiveFloat
+    length_m: PositiveFloat
+    start_m: float = 0.0
+
+
+class IsoTerrain(_Spec):
+    """ISO 8608 random roughness of ``road_class`` (A-H), seeded."""
+
+    kind: Literal["iso8608"]
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
+    length_m: PositiveFloat = 500.0
+    seed: int = Field(0, ge=0)
+    dx_m: PositiveFloat = 0.05
+
+
+class CsvTerrain(_Spec):
+    """A measured profile: CSV with distance and elevation columns (units in the header)."""
+
+    kind: Literal["csv"]
+    path: str
+    distance_unit: str | None = None
+    elevation_unit: str | None = None
+
+
+TerrainSpec = Annotated[
+    Union[FlatTerrain, BlocksTerrain, StepTerrain, RampTerrain, SineTerrain, SweptSineTerrain, IsoTerrain, CsvTerrain],
+    Field(discriminator="kind"),
+]
+
+
+class TravelSpec(_Spec):
+    """Constant ground speed over the terrain."""
+
+    speed_m_s: NonNegFloat = 1.0
+    header_only: bool = Field(
+        True, description="tires on level ground, only the header follows the terrain (the block test)"
+    )
+    header_lead_m: NonNegFloat = 3.0
+    start_m: float = 0.0
+
+
+class SweepSpec(_Spec):
+    """Closed-loop sine sweeps of the reference on level ground (Fig. 9)."""
+
+    frequencies_hz: list[PositiveFloat] = Field(min_length=1)
+    amplitude_m: PositiveFloat = 0.01
+    settle_cycles: int = Field(4, ge=1)
+    measure_cycles: int = Field(6, ge=1)
+    settle_min_s: NonNegFloat = 20.0
+
+
+class ScenarioCase(_Spec):
+    """A named variant: ``set`` maps dotted keys to new values."""
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    set: dict[str, Any] = Field(default_factory=dict)
+
+
+class Scenario(_Spec):
+    """One validated scenario (see the module docstring)."""
+
+    name: str = Field(min_length=1)
+    version: int = Field(ge=1)
+    description: str = ""
+    experiment: Literal["time", "sine-sweep"] = "time"
+    duration_s: PositiveFloat = 60.0
+    dt_s: PositiveFloat = 0.001
+    band_m: PositiveFloat = 0.05
+    machine: dict[str, Any] = Field(default_factory=dict)
+    plant: PlantSpec = PlantSpec()
+    actuator: ActuatorSpec = ActuatorSpec()
+    sensor: SensorSpec = SensorSpec()
+    controller: ControllerSpec = ControllerSpec()
+    reference: ReferenceSpec = ReferenceSpec()
+    terrain: TerrainSpec = FlatTerrain()
+    travel: TravelSpec = TravelSpec()
+    sweep: SweepSpec | None = None
+    cases: list[ScenarioCase] = Field(default_factory=list)
+
+    def case_specs(
+        self, source: str = "scenario", overrides: dict[str, Any] | None = None
+    ) -> list[tuple[str, Scenario]]:
+        """(name, scenario with the case's keys applied) for every case; the scenario
+        itself, under its own name, when it has none. ``overrides`` (``--set``) are applied
+        after each case's own keys, so the command line wins."""
+        if not self.cases:
+            return [(self.name, self)]
+        base = self.model_dump(exclude={"cases"})
+        out = []
+        for case in self.cases:
+            label = f"{source}, case '{case.name}'"
+            data = apply_overrides(apply_overrides(base, case.set, label), overrides or {}, label)
+            out.append((case.name, parse_scenario(data, label)))
+        return out
+
+
+_EXPECTED = {
+    "greater_than": lambda c: f"a number > {c['gt']}",
+    "greater_than_equal": lambda c: f"a number >= {c['ge']}",
+    "less_than": lambda c: f"a number < {c['lt']}",
+    "less_than_equal": lambda c: f"a number <= {c['le']}",
+    "finite_number": lambda c: "a finite number",
+    "float_type": lambda c: "a number",
+    "float_parsing": lambda c: "a number",
+    "int_type": lambda c: "a whole number",
+    "int_parsing": lambda c: "a whole number",
+    "int_from_float": lambda c: "a whole number",
+    "bool_type": lambda c: "true or false",
+    "bool_parsing": lambda c: "true or false",
+    "string_type": lambda c: "a string",
+    "literal_error": lambda c: f"one of {c['expected']}",
+    "union_tag_invalid": lambda c: f"one of {c['expected_tags']}",
+    "missing": lambda c: "a value (the key is required)",
+    "too_short": lambda c: f"at least {c.get('min_length', 1)} entries",
+    "list_type": lambda c: "a list",
+    "dict_type": lambda c: "a table",
+    "model_type": lambda c: "a table",
+}
+
+_UNITS = (("_m_s", "m/s"), ("_hz", "Hz"), ("_s", "s"), ("_m", "m"), ("_a", "A"))
+
+
+def _unit(key: str) -> str:
+    for suffix, unit in _UNITS:
+        if key.endswith(suffix):
+            return f" ({unit})"
+    return ""
+
+
+def validation_message(err: ValidationError, source: str) -> str:
+    """One line for the first error: key path, value, what was expected (with unit)."""
+    first = err.errors()[0]
+    loc = [str(p) for p in first["loc"] if not (isinstance(p, str) and p in _TAGS)]
+    key = ".".join(loc) or "<root>"
+    value = first.get("input")
+    shown = repr(value) if not isinstance(value, (dict, list)) else type(value).__name__
+    if first["type"] == "extra_forbidden":
+        return f"{source}: unknown key '{key}' (value {shown}); expected one of the documented keys"
+    expected = _EXPECTED.get(first["type"], lambda c: first["msg"].lower())(first.get("ctx") or {})
+    return f"{source}: key '{key}' = {shown}: expected {expected}{_unit(loc[-1] if loc else '')}"
+
+
+_TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv"}
+
+
+def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
+    """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise InputError(validation_message(err, source)) from None
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"key.path=value"`` -> (key path, value); the value is read as TOML (numbers,
+    booleans, quoted strings, arrays), else kept as a bare string."""
+    if "=" not in text:
+        raise InputError(f"--set {text!r}: expected KEY=VALUE, e.g. travel.speed_m_s=2.5")
+    key, raw = (part.strip() for part in text.split("=", 1))
+    if not key:
+        raise InputError(f"--set {text!r}: expected KEY=VALUE with a non-empty key")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: dict[str, Any], source: str) -> dict[str, Any]:
+    """A deep copy of ``data`` with each dotted key set; the result is validated later."""
+    out = copy.deepcopy(data)
+    for key, value in overrides.items():
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise InputError(f"{source}: key '{key}': '{part}' is a value, not a table; expected a key path into a table")
+            node = child
+        node[parts[-1]] = value
+    return out
