@@ -1,0 +1,227 @@
+"""Look-ahead (preview) feedforward: the remedy the paper's conclusion names first.
+
+Feedback alone cannot beat the limits of Section IV. With preview of the ground ahead,
+the header can be moved *before* the ground under it changes: the command is issued a
+delay T early and shaped by a stable approximate inverse of the plant. The feedback loop
+stays as it is (two degrees of freedom): with a perfect preview the height error is zero
+and the feedback has nothing to do.
+
+Two preview sources:
+
+- :class:`TerrainSensor`: a forward-looking range sensor ``lead_m`` ahead of the cutter
+  bar, sampled at ``sample_rate_hz`` with Gaussian noise and crop-stubble outliers (a
+  share of readings land on stubble, up to ``outlier_height_m`` above the ground), cleaned
+  by a causal running median. The machine's own pitch and heave are taken as compensated
+  (an IMU on the sensor mount).
+- :class:`TerrainMap`: a stored elevation map (e.g. from a previous pass or a survey)
+  with a grid ``resolution_m``, per-cell noise and a bias, read at the position a GNSS
+  receiver reports: with a Gauss-Markov position error and an uncompensated ``latency_s``
+  (the machine thinks it is v * latency behind where it is).
+
+:func:`preview_targets` turns either into the absolute height target the header must
+reach T seconds ahead; :func:`feedforward_command` shapes it into a cylinder velocity
+command with an approximate inverse of the plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import control
+import numpy as np
+from scipy import signal
+from scipy.ndimage import median_filter
+
+from hhc.terrain.profiles import Terrain
+
+__all__ = ["TerrainSensor", "TerrainMap", "preview_targets", "feedforward_command", "feedforward_lead_s", "InverseKind"]
+
+InverseKind = Literal["kinematic", "full"]
+
+
+def _check(name: str, value: float, low: float = 0.0, strict: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and math.isfinite(value) and (value > low if strict else value >= low)
+    if not ok:
+        raise ValueError(f"{name} = {value!r}: expected a finite number {'>' if strict else '>='} {low:g}")
+
+
+@dataclass(frozen=True)
+class TerrainSensor:
+    """Forward-looking terrain sensor on the header.
+
+    Attributes
+    ----------
+    lead_m : distance of the measured spot ahead of the cutter bar, m.
+    sample_rate_hz : reading rate, Hz.
+    noise_std_m : standard deviation of the range noise, m.
+    outlier_rate : share of readings that hit crop stubble (0-1).
+    outlier_height_m : stubble readings are uniformly up to this far above ground, m.
+    median_window : samples of the causal running median that rejects outliers (odd, >= 1).
+    seed : seed of the noise and outliers.
+    """
+
+    lead_m: float = 3.0
+    sample_rate_hz: float = 50.0
+    noise_std_m: float = 0.01
+    outlier_rate: float = 0.05
+    outlier_height_m: float = 0.15
+    median_window: int = 7
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check("lead_m", self.lead_m)
+        _check("sample_rate_hz", self.sample_rate_hz, strict=True)
+        _check("noise_std_m", self.noise_std_m)
+        _check("outlier_height_m", self.outlier_height_m)
+        if not 0.0 <= self.outlier_rate <= 1.0:
+            raise ValueError(f"outlier_rate = {self.outlier_rate!r}: expected a share between 0 and 1")
+        if self.median_window < 1 or self.median_window % 2 == 0:
+            raise ValueError(f"median_window = {self.median_window!r}: expected an odd whole number >= 1")
+
+    def readings(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray):
+        """(sample times s, measured positions m, cleaned elevations m) over the run."""
+        period = 1.0 / self.sample_rate_hz
+        t_read = np.arange(t_s[0], t_s[-1] + 0.5 * period, period)
+        x_read = np.interp(t_read, t_s, x_header_m) + self.lead_m
+        rng = np.random.default_rng(self.seed)
+        z = np.asarray(terrain.elevation_m(x_read), dtype=float)
+        z = z + self.noise_std_m * rng.standard_normal(z.size)
+        hits = rng.random(z.size) < self.outlier_rate
+        z = z + hits * rng.uniform(0.0, self.outlier_height_m, z.size)
+        if self.median_window > 1:
+            # causal running median: each output uses the current and the previous samples
+            half = self.median_window // 2
+            z = median_filter(z, size=self.median_window, mode="nearest", origin=half)
+        return t_read, x_read, z
+
+
+@dataclass(frozen=True)
+class TerrainMap:
+    """A stored elevation map read through GNSS.
+
+    Attributes
+    ----------
+    resolution_m : grid cell length along the path, m (cells store the mean elevation).
+    noise_std_m : per-cell elevation noise, m.
+    bias_m : elevation bias of the whole map, m.
+    gnss_error_std_m : standard deviation of the along-track position error, m.
+    gnss_correlation_s : correlation time of that error (first-order Gauss-Markov), s.
+    latency_s : uncompensated position latency, s.
+    seed : seed of the map noise and the GNSS error.
+    """
+
+    resolution_m: float = 1.0
+    noise_std_m: float = 0.01
+    bias_m: float = 0.0
+    gnss_error_std_m: float = 0.05
+    gnss_correlation_s: float = 10.0
+    latency_s: float = 0.05
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check("resolution_m", self.resolution_m, strict=True)
+        _check("noise_std_m", self.noise_std_m)
+        if not math.isfinite(self.bias_m):
+            raise ValueError(f"bias_m = {self.bias_m!r}: expected a finite number")
+        _check("gnss_error_std_m", self.gnss_error_std_m)
+        _check("gnss_correlation_s", self.gnss_correlation_s, strict=True)
+        _check("latency_s", self.latency_s)
+
+    def grid(self, terrain: Terrain, x_min_m: float, x_max_m: float, rng: np.random.Generator):
+        """(cell centres m, stored elevations m) covering [x_min, x_max]."""
+        r = self.resolution_m
+        edges = np.arange(math.floor(x_min_m / r) * r - r, x_max_m + 2 * r, r)
+        fine = np.linspace(0.0, 1.0, 9)[None, :]
+        samples = edges[:-1, None] + r * fine
+        cells = np.asarray(terrain.elevation_m(samples.ravel()), dtype=float).reshape(samples.shape).mean(axis=1)
+        cells = cells + self.bias_m + self.noise_std_m * rng.standard_normal(cells.size)
+        return edges[:-1] + 0.5 * r, cells
+
+    def position_error_m(self, t_s: np.ndarray, speed_m_s: float, rng: np.random.Generator) -> np.ndarray:
+        """GNSS along-track error plus the latency lag at each time, m."""
+        dt = np.diff(t_s, prepend=t_s[0])
+        a = np.exp(-dt / self.gnss_correlation_s)
+        e = np.empty(t_s.size)
+        e[0] = self.gnss_error_std_m * rng.standard_normal()
+        w = rng.standard_normal(t_s.size)
+        for k in range(1, t_s.size):
+            e[k] = a[k] * e[k - 1] + self.gnss_error_std_m * math.sqrt(1.0 - a[k] ** 2) * w[k]
+        return e - speed_m_s * self.latency_s
+
+
+def preview_targets(
+    source: TerrainSensor | TerrainMap,
+    terrain: Terrain,
+    t_s: np.ndarray,
+    x_header_m: np.ndarray,
+    speed_m_s: float,
+    horizon_s: float,
+) -> np.ndarray:
+    """Estimated ground elevation under the header tip ``horizon_s`` ahead of each time.
+
+    Only what the source has delivered by time t is used: a sensor whose spot is nearer
+    than ``speed * horizon_s`` can only hold its newest reading (the preview falls short).
+    """
+    t_s = np.asarray(t_s, dtype=float)
+    x_header_m = np.asarray(x_header_m, dtype=float)
+    query = x_header_m + speed_m_s * horizon_s
+    if isinstance(source, TerrainSensor):
+        t_read, x_read, z_read = source.readings(terrain, t_s, x_header_m)
+        est = np.interp(query, x_read, z_read)
+        # the newest reading available at each time
+        newest = np.searchsorted(t_read, t_s + 1e-12, side="right") - 1
+        newest = np.clip(newest, 0, t_read.size - 1)
+        late = query > x_read[newest]
+        est[late] = z_read[newest[late]]
+        return est
+    rng = np.random.default_rng(source.seed)
+    centres, cells = source.grid(terrain, float(query.min()) - 5.0, float(query.max()) + 5.0, rng)
+    believed = query + source.position_error_m(t_s, speed_m_s, rng)
+    return np.interp(believed, centres, cells)
+
+
+def feedforward_lead_s(inverse: InverseKind, filter_s: float) -> float:
+    """Low-frequency lag of the inverse's filter, s: request targets this much further
+    ahead (besides the delay T) so that the filter's lag is previewed away."""
+    return {"kinematic": 1.0, "full": 2.0}[inverse] * filter_s
+
+
+def feedforward_command(
+    target_abs_m: np.ndarray,
+    dt_s: float,
+    plant: control.TransferFunction,
+    inverse: InverseKind = "kinematic",
+    filter_s: float = 0.1,
+) -> np.ndarray:
+    """Cylinder velocity command (m/s) that makes the plant's height follow ``target_abs_m``.
+
+    ``target_abs_m[k]`` is the absolute height wanted T + :func:`feedforward_lead_s`
+    seconds after sample k (the delay and the filter lag are compensated by that shift).
+    The approximate inverse is:
+
+    - ``"kinematic"``: s / (G (tau s + 1)) with G = lim s P(s) at s -> 0, the linkage's
+      kinematic gain; it ignores the lightly damped modes and is robust to them;
+    - ``"full"``: P(s)^-1 / (tau s + 1)^2 (P is minimum phase, so the inverse is stable; its
+      poles are the plant's lightly damped zeros, so model errors ring).
+    """
+    _check("filter_s", filter_s, strict=True)
+    num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
+    den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
+    lag = np.array([filter_s, 1.0])
+    if inverse == "kinematic":
+        if abs(den[-1]) > 1e-12 * abs(den).max():
+            raise ValueError("the kinematic inverse needs a plant with an integrator (velocity input)")
+        gain = num[-1] / den[-2]
+        f_num, f_den = np.array([1.0, 0.0]) / gain, lag
+    elif inverse == "full":
+        f_num, f_den = den, np.polymul(num, np.polymul(lag, lag))
+    else:
+        raise ValueError(f"inverse = {inverse!r}: expected 'kinematic' or 'full'")
+    b, a, _ = signal.cont2discrete((f_num, f_den), dt_s, method="bilinear")
+    b = np.atleast_1d(np.squeeze(b))
+    target = np.asarray(target_abs_m, dtype=float)
+    # start from rest at the first target so the filter sees no initial step
+    zi = signal.lfilter_zi(b, a) * target[0]
+    return signal.lfilter(b, a, target, zi=zi)[0]
