@@ -292,12 +292,20 @@ def run_scenario(
     source: str = "scenario",
     progress: Progress | None = None,
     overrides: dict[str, Any] | None = None,
+    only: str | None = None,
 ) -> ScenarioResult:
     """Build every case first (so bad input fails before any run), then run them in order.
 
-    ``overrides`` are dotted keys applied on top of every case (``hhc simulate --set``).
+    ``overrides`` are dotted keys applied on top of every case (``hhc simulate --set``);
+    ``only`` names the one case to run.
     """
-    builds = [build_case(name, spec, source) for name, spec in scenario.case_specs(source, overrides)]
+    specs = scenario.case_specs(source, overrides)
+    if only is not None:
+        names = [name for name, _ in specs]
+        if only not in names:
+            raise InputError(f"{source}: case {only!r} not found; expected one of {names}")
+        specs = [(name, spec) for name, spec in specs if name == only]
+    builds = [build_case(name, spec, source) for name, spec in specs]
     results = []
     for b in builds:
         if b.spec.experiment == "sine-sweep":

@@ -1,0 +1,1 @@
+"""Studies built on the simulator: the ground speed a controller sustains, robustness."""

@@ -1,0 +1,113 @@
+"""Robustness: every controller on seeded perturbations of the machine (issue 5).
+
+The perturbation set: header mass and inertia, tire stiffness and damping each within
++-20 % of nominal (the header inertia is perturbed about its own centre of gravity and
+moved to the pivot with the perturbed mass, I_h = I_cg + m_h l_cgh^2, so every sample is
+a physically possible header); the delay within 0.2-0.4 s; the valve bandwidth within 5-15 Hz (the
+valve of Eq. 22 is switched on). Samples are drawn uniformly from a seeded generator, so
+a study is repeatable. The report gives the nominal run, the median and the worst case of
+each metric, and the share of runs that went unstable (diverged).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hhc.errors import InputError
+from hhc.params.machine import MachineParams
+from hhc.scenarios.runner import run_scenario
+from hhc.scenarios.schema import Scenario
+
+__all__ = ["PERTURBATIONS", "perturbation_samples", "RobustnessResult", "robustness_study"]
+
+#: name -> (kind, low, high): "scale" multiplies the machine's value, "value" sets it.
+PERTURBATIONS: dict[str, tuple[str, float, float]] = {
+    "machine.m_h_kg": ("scale", 0.8, 1.2),
+    "header_cg_inertia": ("scale", 0.8, 1.2),
+    "machine.k_f_N_m": ("scale", 0.8, 1.2),
+    "machine.k_r_N_m": ("scale", 0.8, 1.2),
+    "machine.b_f_N_s_m": ("scale", 0.8, 1.2),
+    "machine.b_r_N_s_m": ("scale", 0.8, 1.2),
+    "actuator.delay_s": ("value", 0.2, 0.4),
+    "machine.valve_bandwidth_hz": ("value", 5.0, 15.0),
+}
+
+
+def perturbation_samples(n: int, seed: int, machine: MachineParams, dt_s: float) -> list[dict[str, Any]]:
+    """``n`` override sets; delays are rounded to the integration step (the engine needs
+    a whole number of steps)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        o: dict[str, Any] = {"actuator.valve": True}
+        for key, (kind, lo, hi) in PERTURBATIONS.items():
+            u = float(rng.uniform(lo, hi))
+            if key == "header_cg_inertia":
+                i_cg = machine.I_h_kg_m2 - machine.m_h_kg * machine.l_cgh_m**2
+                o["machine.I_h_kg_m2"] = i_cg * u + o["machine.m_h_kg"] * machine.l_cgh_m**2
+            elif kind == "scale":
+                o[key] = getattr(machine, key.split(".", 1)[1]) * u
+            elif key == "actuator.delay_s":
+                o[key] = round(u / dt_s) * dt_s
+            else:
+                o[key] = u
+        out.append(o)
+    return out
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    nominal: dict[str, Any]
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    samples: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def unstable_share(self) -> float:
+        return float(np.mean([r["diverged"] for r in self.runs])) if self.runs else 0.0
+
+    def _stat(self, key: str, how: str) -> float | None:
+        vals = [r[key] for r in self.runs if not r["diverged"]]
+        if not vals:
+            return None
+        return float(np.median(vals) if how == "median" else np.max(vals))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"n_runs": len(self.runs), "unstable_share": self.unstable_share}
+        for key in ("rms_error_m", "max_error_m", "share_outside_band"):
+            out[key] = {"nominal": self.nominal[key], "median": self._stat(key, "median"),
+                        "worst": self._stat(key, "worst")}
+        return out
+
+    @property
+    def worst_rms_error_m(self) -> float:
+        """Worst RMS error over the stable runs (inf if any run diverged)."""
+        if any(r["diverged"] for r in self.runs):
+            return float("inf")
+        return float(max(r["rms_error_m"] for r in self.runs))
+
+
+def robustness_study(
+    scenario: Scenario,
+    source: str = "scenario",
+    overrides: dict[str, Any] | None = None,
+    n: int = 20,
+    seed: int = 0,
+    case: str | None = None,
+) -> RobustnessResult:
+    """Run one case (default the last) nominally and on ``n`` seeded perturbations."""
+    overrides = dict(overrides or {})
+    specs = dict(scenario.case_specs(source, overrides))
+    last = case or list(specs)[-1]
+    if last not in specs:
+        raise InputError(f"{source}: case {last!r} not found; expected one of {list(specs)}")
+    base = specs[last]
+    from hhc.params.io import machine_from_mapping
+
+    machine = machine_from_mapping(base.machine, source=f"{source}: [machine]")
+    nominal = run_scenario(scenario, source, overrides=overrides, only=last).cases[0].summary()
+    samples = perturbation_samples(n, seed, machine, base.dt_s)
+    runs = [run_scenario(scenario, source, overrides={**overrides, **s}, only=last).cases[0].summary() for s in samples]
+    return RobustnessResult(nominal, runs, samples)
