@@ -399,3 +399,61 @@ def force_system(params: MachineParams | None = None, name: str = "combine_force
         name=name,
         params={"packed": packed},
     )
+
+
+# --- allocation-free scalar kernels for fixed-step loops ----------------------------------
+# The same equations as velocity_rhs_kernel and the "h" row of _outputs, written out in
+# scalars: a compiled closed loop calls them four times per RK4 step, where the array
+# versions' small allocations and matrix products would cost more than the arithmetic.
+
+
+@numba.njit(cache=True)
+def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
+    """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
+
+    Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
+    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`.
+    """
+    g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
+    beta = p[_GAMMA0] - g - th
+    ang_a = th - p[_PHI_T1]
+    ang_c = -(beta + p[_ZETA_H] - p[_ZETA_CGH])
+    ca, sa = math.cos(ang_a), math.sin(ang_a)
+    cc, sc = math.cos(ang_c), math.sin(ang_c)
+    m_h, j_hc, l_t1, l_cgh = p[_M_H], p[_J_HC], p[_L_T1], p[_L_CGH]
+    jr00 = -l_cgh * g1 * sc
+    jr10 = l_cgh * g1 * cc
+    jr01 = -l_t1 * sa - l_cgh * sc
+    jr11 = l_t1 * ca + l_cgh * cc
+    # mass matrix rows 1, 2 (jr02 = 0, jr12 = 1, jw = (g1, 1, 0))
+    m10 = m_h * (jr01 * jr00 + jr11 * jr10) + j_hc * g1
+    m20 = m_h * jr10
+    m11 = m_h * (jr01 * jr01 + jr11 * jr11) + j_hc + p[_I_COM]
+    m12 = m_h * jr11
+    m22 = m_h + p[_M_COM]
+    r0 = p_th - m10 * l_c_dot
+    r1 = p_v - m20 * l_c_dot
+    det = m11 * m22 - m12 * m12
+    thd = (r0 * m22 - m12 * r1) / det
+    vd = (m11 * r1 - m12 * r0) / det
+    a, b = p[_A], p[_B]
+    f_f = -p[_K_F] * (a * th - z_f + v) - p[_B_F] * (a * thd - z_f_dot + vd)
+    f_r = -p[_K_R] * (-b * th - z_r + v) - p[_B_R] * (-b * thd - z_r_dot + vd)
+    grav = p[_G]
+    q_th = -m_h * grav * jr11 + a * f_f - b * f_r
+    q_v = -m_h * grav - p[_M_COM] * grav + f_f + f_r
+    omega = g1 * l_c_dot + thd
+    rd0 = jr00 * l_c_dot + jr01 * thd
+    rd1 = jr10 * l_c_dot + jr11 * thd + vd
+    dtdth = m_h * (
+        rd0 * (-l_t1 * thd * ca - l_cgh * omega * cc) + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
+    )
+    return l_c_dot, thd, vd, q_th + dtdth, q_v
+
+
+@numba.njit(cache=True)
+def tip_height_scalar(l_c, th, v, p):
+    """Header tip height above the level datum, m (the ``h`` output plus z_h)."""
+    g = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])[0]
+    ang_tip = p[_GAMMA0] - g - th + p[_ZETA_H]
+    return p[_H] + v + p[_L_T1] * math.sin(th - p[_PHI_T1]) - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)

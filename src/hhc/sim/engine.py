@@ -17,6 +17,11 @@ which is what the height sensor measures and the controller regulates to ``refer
 Tire ground inputs are recorded and fed to plants that declare them (``LinearPlant.e``);
 for the two paper plants they have no effect (no body excitation), which is exactly the
 paper's block test (Fig. 13: the wheels stay on level concrete).
+
+The nonlinear plant (:class:`~hhc.sim.plant.NonlinearPlant`, Eqs. 1-16) is simulated in
+absolute coordinates: it starts at the static equilibrium of its set point, the ground
+under the front and rear tires drives the body (``Travel(header_only=False)``), and the
+height above ground is the header tip height minus z_h(t).
 """
 
 from __future__ import annotations
@@ -31,7 +36,18 @@ import numpy as np
 from hhc.errors import InputError
 from hhc.sim import kernel
 from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, integer_ratio
-from hhc.sim.plant import PLANT_LINEAR_RK4, PLANT_LINEAR_ZOH, LinearPlant, actuated, linearized, pack, published
+from hhc.params.machine import MachineParams
+from hhc.sim.plant import (
+    PLANT_LINEAR_RK4,
+    PLANT_LINEAR_ZOH,
+    LinearPlant,
+    NonlinearPlant,
+    actuated,
+    linearized,
+    pack,
+    pack_nonlinear,
+    published,
+)
 from hhc.sim.result import BatchResult, SimulationResult
 from hhc.terrain.profiles import Terrain
 from hhc.terrain.travel import GroundSeries, Travel
@@ -41,19 +57,26 @@ __all__ = ["Loop", "prepare", "simulate", "as_plant", "Reference"]
 Reference = float | np.ndarray | Callable[[np.ndarray], np.ndarray]
 
 
-def as_plant(plant: LinearPlant | control.LTI | str) -> LinearPlant:
-    """``"published"`` (Eq. 20), ``"linearized"`` (Eqs. 17-19), a python-control system, or a plant."""
-    if isinstance(plant, LinearPlant):
+Plant = LinearPlant | NonlinearPlant
+_PLANT_NAMES = "'published', 'linearized', 'nonlinear', a LinearPlant, a NonlinearPlant or a linear system"
+
+
+def as_plant(plant: Plant | control.LTI | str) -> Plant:
+    """``"published"`` (Eq. 20), ``"linearized"`` (Eqs. 17-19), ``"nonlinear"`` (Eqs. 1-16 of
+    the default machine at its default set point), a python-control system, or a plant."""
+    if isinstance(plant, (LinearPlant, NonlinearPlant)):
         return plant
     if isinstance(plant, str):
         if plant == "published":
             return published()
         if plant == "linearized":
             return linearized()
-        raise InputError(f"plant = {plant!r}: expected 'published', 'linearized' or a linear system")
+        if plant == "nonlinear":
+            return NonlinearPlant(MachineParams())
+        raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
     if isinstance(plant, control.LTI):
         return LinearPlant.from_control(plant)
-    raise InputError(f"plant = {plant!r}: expected 'published', 'linearized' or a linear system")
+    raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,11 +84,12 @@ class Loop:
     """A closed loop ready to run: the plant and settings, packed for the kernel.
 
     Build it with :func:`prepare`. It holds no run state: every call of :meth:`run` or
-    :meth:`run_batch` starts from rest (zero deviation states, empty delay buffer and
-    controller memory), so runs are independent and repeatable.
+    :meth:`run_batch` starts from rest (zero deviation states for a linear plant, the static
+    equilibrium of the set point for a nonlinear one; empty delay buffer and controller
+    memory), so runs are independent and repeatable.
     """
 
-    plant: LinearPlant
+    plant: Plant
     controller: ControllerConfig
     actuator: ActuatorConfig
     sensor: SensorConfig
@@ -78,6 +102,7 @@ class Loop:
     sensor_every: int
     sensor_a: float
     delay_steps: int
+    initial_state: tuple[float, ...]
 
     # --- inputs -----------------------------------------------------------------------
     @cached_property
@@ -89,16 +114,36 @@ class Loop:
 
     @property
     def x0(self) -> tuple[float, ...]:
-        """Initial state (rest, zero deviations) as a tuple: the kernel specializes on its length."""
-        return (0.0,) * int(self.dims[1])
+        """Initial state as a tuple (the kernel specializes on its length): zero deviations
+        for a linear plant; valve at rest and the set point's equilibrium for a nonlinear one."""
+        return self.initial_state
+
+    @property
+    def nonlinear(self) -> bool:
+        """True for the nonlinear plant (Eqs. 1-16)."""
+        return isinstance(self.plant, NonlinearPlant)
+
+    def default_reference_m(self) -> float:
+        """Reference used when none is given: 0 (deviation form) for a linear plant, the
+        set point for a nonlinear one, m."""
+        return self.plant.set_point_m if self.nonlinear else 0.0
+
+    def _initial_height(self, initial_height_m: float | None) -> None:
+        if self.nonlinear and initial_height_m is not None:
+            raise InputError(
+                "initial_height_m is set by the nonlinear plant's equilibrium: give "
+                "NonlinearPlant(params, height_m=...) instead"
+            )
 
     @property
     def n_sensor_samples(self) -> int:
         return self.step.n_steps // self.sensor_every + 1
 
-    def reference_series(self, reference_m: Reference) -> np.ndarray:
-        """The reference height above ground at every sample, m."""
+    def reference_series(self, reference_m: Reference | None) -> np.ndarray:
+        """The reference height above ground at every sample, m (None: :meth:`default_reference_m`)."""
         t = self.t_s
+        if reference_m is None:
+            reference_m = self.default_reference_m()
         if callable(reference_m):
             ref = np.asarray(reference_m(t), dtype=float)
         else:
@@ -142,7 +187,7 @@ class Loop:
     # --- runs -------------------------------------------------------------------------
     def run(
         self,
-        reference_m: Reference = 0.0,
+        reference_m: Reference | None = None,
         terrain: Terrain | None = None,
         travel: Travel | None = None,
         *,
@@ -154,25 +199,30 @@ class Loop:
 
         Parameters
         ----------
-        reference_m : float, array or callable
+        reference_m : float, array, callable or None
             Desired height above ground, m: a constant, one value per sample, or
-            ``f(t_s) -> array``.
+            ``f(t_s) -> array``; None: 0 for a linear plant (deviation form), the set point
+            for the nonlinear plant.
         terrain, travel : Terrain, Travel, optional
             Ground profile and how the machine moves over it (flat ground if no terrain).
         initial_height_m : float, optional
-            Height of the header tip above the level datum at rest (plant deviation 0), m;
-            default: reference plus ground at t = 0, so the run starts with zero error.
+            Linear plants: height of the header tip above the level datum at rest (plant
+            deviation 0), m; default: reference plus ground at t = 0, so the run starts with
+            zero error. Must be None for the nonlinear plant, which starts at the static
+            equilibrium of its set point (body shifted onto the tire ground at t = 0).
         seed : int or numpy.random.Generator
             Seed of the sensor noise (same seed, same result).
         band_m : float
             Half-width of the error band for ``share_outside_band``, m.
         """
+        self._initial_height(initial_height_m)
         h_ref = self.reference_series(reference_m)
         ground = self.ground_series(terrain, travel)
         h0 = float(h_ref[0] + ground.z_header_m[0]) if initial_height_m is None else float(initial_height_m)
         n = self.step.n_steps
         out = np.empty((kernel.N_CHANNELS, n + 1))
-        n_rec, div = kernel.run_loop(
+        run = kernel.run_loop_nonlinear if self.nonlinear else kernel.run_loop
+        n_rec, div = run(
             self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
             self.delay_steps, n, self.step.dt_s, h_ref, np.ascontiguousarray(ground.z_header_m),
             self._ground_inputs(ground), self._noise(seed), h0, self.x0,
@@ -191,6 +241,8 @@ class Loop:
             x_header_m=ground.x_header_m[:n_rec],
             ground_front_m=ground.z_front_m[:n_rec],
             ground_rear_m=ground.z_rear_m[:n_rec],
+            theta_rad=out[kernel.CH_THETA, :n_rec] if self.nonlinear else None,
+            heave_m=out[kernel.CH_HEAVE, :n_rec] if self.nonlinear else None,
             diverged=bool(div),
             diverged_at_s=float(n_rec * self.step.dt_s) if div else None,
             dt_s=self.step.dt_s,
@@ -203,7 +255,7 @@ class Loop:
         terrains: Sequence[Terrain | None],
         travel: Travel | None = None,
         *,
-        reference_m: Reference = 0.0,
+        reference_m: Reference | None = None,
         seeds: Sequence[int] | None = None,
         initial_height_m: float | None = None,
         band_m: float = 0.05,
@@ -215,6 +267,7 @@ class Loop:
         :meth:`run` (default: reference plus each run's ground at t = 0). Runs are done in
         chunks of ``chunk_runs`` to bound memory.
         """
+        self._initial_height(initial_height_m)
         n_runs = len(terrains)
         seeds = tuple(range(n_runs)) if seeds is None else tuple(seeds)
         if len(seeds) != n_runs:
@@ -238,7 +291,10 @@ class Loop:
                 g_h[i - lo] = ground.z_header_m
                 g_w[i - lo] = self._ground_inputs(ground)
                 noise[i - lo] = self._noise(seeds[i])
-                h0s[i - lo] = h_ref[0] + ground.z_header_m[0] if initial_height_m is None else initial_height_m
+                if self.nonlinear:
+                    h0s[i - lo] = 0.0  # the kernel takes its datum from the plant's equilibrium
+                else:
+                    h0s[i - lo] = h_ref[0] + ground.z_header_m[0] if initial_height_m is None else initial_height_m
             if not np.all(h0s == h0s[0]):
                 # the kernel shares one datum per call; shift each run's ground instead
                 g_h -= (h0s - h0s[0])[:, None]
@@ -253,13 +309,22 @@ class Loop:
 
 
 def prepare(
-    plant: LinearPlant | control.LTI | str,
+    plant: Plant | control.LTI | str,
     controller: ControllerConfig,
     actuator: ActuatorConfig | None = None,
     sensor: SensorConfig | None = None,
     step: StepConfig | None = None,
 ) -> Loop:
     """Check the settings against the step and pack the loop for the kernel.
+
+    Parameters
+    ----------
+    plant : LinearPlant, NonlinearPlant, python-control LTI or str
+        See :func:`as_plant`. A :class:`~hhc.sim.plant.NonlinearPlant` is always integrated
+        by RK4 at ``step.dt_s`` (``step.plant_kind`` applies to linear plants only).
+    controller, actuator, sensor, step
+        Settings (:mod:`hhc.sim.config`); defaults: the paper's loop (delay 0.3 s, no valve
+        dynamics or limits, ideal sensor, 60 s at 1 ms).
 
     Raises
     ------
@@ -272,15 +337,20 @@ def prepare(
     sensor = sensor or SensorConfig()
     step = step or StepConfig()
     dt = step.dt_s
-    if float(plant.d[0, 0]) != 0.0:
+    if isinstance(plant, LinearPlant) and float(plant.d[0, 0]) != 0.0:
         raise InputError(f"plant {plant.name}: D = {plant.d[0, 0]!r}; expected a strictly proper plant (D = 0)")
     ctrl_every = integer_ratio("controller period_s", controller.period_s or dt, dt)
     sensor_every = integer_ratio("sensor period_s", sensor.period_s or dt, dt)
     delay_steps = 0 if actuator.delay_s == 0 else integer_ratio("delay_s", actuator.delay_s, dt)
     if step.plant_kind not in (PLANT_LINEAR_ZOH, PLANT_LINEAR_RK4):
         raise InputError(f"plant_kind = {step.plant_kind!r}: expected {PLANT_LINEAR_ZOH} or {PLANT_LINEAR_RK4}")
-    sys = actuated(plant, actuator.valve_omega_rad_s if actuator.valve else None, actuator.valve_damping)
-    dims, pp = pack(sys, step.plant_kind, dt)
+    valve_omega = actuator.valve_omega_rad_s if actuator.valve else None
+    if isinstance(plant, NonlinearPlant):
+        dims, pp, x0 = pack_nonlinear(plant, valve_omega, actuator.valve_damping)
+    else:
+        sys = actuated(plant, valve_omega, actuator.valve_damping)
+        dims, pp = pack(sys, step.plant_kind, dt)
+        x0 = (0.0,) * sys.n_states
     return Loop(
         plant=plant,
         controller=controller,
@@ -295,11 +365,12 @@ def prepare(
         sensor_every=sensor_every,
         sensor_a=sensor.filter_coefficient(sensor_every * dt),
         delay_steps=delay_steps,
+        initial_state=x0,
     )
 
 
 def simulate(
-    plant: LinearPlant | control.LTI | str,
+    plant: Plant | control.LTI | str,
     controller: ControllerConfig,
     actuator: ActuatorConfig | None = None,
     sensor: SensorConfig | None = None,

@@ -23,7 +23,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["run_loop", "run_batch", "loop_metrics", "strike_indices", "N_CHANNELS", "METRIC_NAMES"]
+from hhc.models.multibody import tip_height_scalar, velocity_rhs_scalar
+
+__all__ = ["run_loop", "run_loop_nonlinear", "run_any", "run_batch", "loop_metrics", "strike_indices", "N_CHANNELS", "METRIC_NAMES"]
 
 CH_H = 0  # height above ground, m
 CH_H_REF = 1  # reference height above ground, m
@@ -33,7 +35,12 @@ CH_H_MEAS = 4  # measured (sampled, noisy, filtered) height, m
 CH_V_CMD = 5  # velocity command after limits and dead band, before the delay, m/s
 CH_V = 6  # actual cylinder velocity, m/s
 CH_CURRENT = 7  # valve current command after the current limit, A
-N_CHANNELS = 8
+CH_THETA = 8  # body pitch theta, rad (nonlinear plant only)
+CH_HEAVE = 9  # body heave v, m (nonlinear plant only)
+N_CHANNELS = 10
+
+#: Plant kind of :func:`run_loop_nonlinear` (the linear kinds are in :mod:`hhc.sim.plant`).
+PLANT_NONLINEAR_RK4 = 2
 
 #: States below this magnitude are set to zero (far below any physical resolution).
 _TINY = 1e-200
@@ -90,6 +97,45 @@ def _clip(v, lim):
     if v < -lim:
         return -lim
     return v
+
+
+@njit(cache=True)
+def _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track,
+             k_hydr, i_lim, dead_band, v_lim, t_ctrl):
+    """One controller sample: error -> valve current -> velocity command (Eqs. 21-23).
+
+    Scalars in, scalars out (no array arguments, so the call costs nothing per step).
+    Returns ``(v_cmd, current, integral, d_term, meas_prev)``.
+    """
+    in_zone = abs(err) <= dead_zone
+    e_c = 0.0 if in_zone else err
+    if c_kind == 2:
+        if first:
+            meas_prev = meas
+        d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
+        meas_prev = meas
+    u = kp * e_c + integral + d_term
+    i_raw = u / k_hydr
+    current = _clip(i_raw, i_lim)
+    if abs(current) <= dead_band:
+        i_flow = 0.0
+    elif current > 0.0:
+        i_flow = current - dead_band
+    else:
+        i_flow = current + dead_band
+    v_cmd = _clip(k_hydr * i_flow, v_lim)
+    if c_kind >= 1 and not in_zone:
+        # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
+        saturated = abs(i_raw) > i_lim or abs(k_hydr * current) > v_lim
+        u_sat = _clip(k_hydr * current, v_lim) if saturated else u
+        if aw == 1:
+            if not (saturated and err * u > 0.0):
+                integral += ki * err * t_ctrl
+        elif aw == 2:
+            integral += (ki * err + (u_sat - u) / t_track) * t_ctrl
+        else:
+            integral += ki * err * t_ctrl
+    return v_cmd, current, integral, d_term, meas_prev
 
 
 @njit(cache=True)
@@ -198,35 +244,10 @@ def run_loop(
 
         if ctrl_count == 0:
             ctrl_count = ctrl_every
-            err = h_ref[k] - meas
-            in_zone = abs(err) <= dead_zone
-            e_c = 0.0 if in_zone else err
-            if c_kind == 2:
-                if first:
-                    meas_prev = meas
-                d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
-                meas_prev = meas
-            u = kp * e_c + integral + d_term
-            i_raw = u / k_hydr
-            current = _clip(i_raw, i_lim)
-            if abs(current) <= dead_band:
-                i_flow = 0.0
-            elif current > 0.0:
-                i_flow = current - dead_band
-            else:
-                i_flow = current + dead_band
-            v_cmd = _clip(k_hydr * i_flow, v_lim)
-            if c_kind >= 1 and not in_zone:
-                # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
-                saturated = abs(i_raw) > i_lim or abs(k_hydr * current) > v_lim
-                u_sat = _clip(k_hydr * current, v_lim) if saturated else u
-                if aw == 1:
-                    if not (saturated and err * u > 0.0):
-                        integral += ki * err * t_ctrl
-                elif aw == 2:
-                    integral += (ki * err + (u_sat - u) / t_track) * t_ctrl
-                else:
-                    integral += ki * err * t_ctrl
+            v_cmd, current, integral, d_term, meas_prev = _command(
+                h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
+                dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+            )
             first = False
 
         sensor_count -= 1
@@ -272,6 +293,193 @@ def run_loop(
             else:
                 _rk4_step(kind, a, b, e, x, u_act, w, dt, k1, k2, k3, k4, tmp)
     return n_steps + 1, False
+
+
+@njit(cache=True)
+def _nl_derivative(x, u, zf, zfd, zr, zrd, valve, w, zeta, p):
+    """d/dt of (q, q', l_c, theta, v, p_theta, p_v): Eq. (22) valve and Eqs. (1)-(16).
+
+    Without the valve, q and q' stay put and the cylinder moves at the command ``u``.
+    """
+    q, qd, l_c, th, v, pth, pv = x
+    if valve:
+        l_c_dot = q
+        dq = qd
+        dqd = w * w * (u - q) - 2.0 * zeta * w * qd
+    else:
+        l_c_dot = u
+        dq = 0.0
+        dqd = 0.0
+    d0, d1, d2, d3, d4 = velocity_rhs_scalar(l_c, th, v, pth, pv, l_c_dot, zf, zfd, zr, zrd, p)
+    return dq, dqd, d0, d1, d2, d3, d4
+
+
+@njit(cache=True)
+def _axpy7(x, h, k):
+    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3], x[4] + h * k[4],
+            x[5] + h * k[5], x[6] + h * k[6])
+
+
+@njit(cache=True)
+def run_loop_nonlinear(
+    dims,
+    pp,
+    ctrl,
+    act,
+    ctrl_every,
+    sensor_every,
+    sensor_a,
+    delay_steps,
+    n_steps,
+    dt,
+    h_ref,
+    ground_h,
+    ground_w,
+    noise,
+    initial_height_m,
+    x0,
+    bound_m,
+    out,
+):
+    """:func:`run_loop` for the nonlinear plant (kind ``PLANT_NONLINEAR_RK4``).
+
+    Same arguments and return value. ``x0`` = (q, q', l_c, theta, v, p_theta, p_v), the
+    valve states and the flat-ground static equilibrium; the body is shifted rigidly onto
+    the tire ground at t = 0 (``ground_w[0]`` = (z_f, z_r)) so that the tires start at
+    their static deflection. ``pp`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi,
+    *multibody parameters] (:func:`hhc.sim.plant.pack_nonlinear`). The state is
+    integrated by classic RK4 with the delayed command held over the step and the tire
+    ground linear in time between samples (its rate the finite difference of the
+    samples). The height above ground is tip height - z_h (``initial_height_m`` unused);
+    the run diverges when the tip leaves +-``bound_m`` around its start, or the cylinder
+    leaves the open triangle of Eq. (1), where the geometry has no solution.
+    """
+    valve = pp[0] != 0.0
+    w = pp[1]
+    zeta = pp[2]
+    a_m = pp[3]
+    b_m = pp[4]
+    l_lo = pp[5]
+    l_hi = pp[6]
+    p = pp[7:]
+
+    c_kind = int(ctrl[0])
+    kp = ctrl[1]
+    ki = ctrl[2]
+    kd = ctrl[3]
+    t_filt = ctrl[4]
+    dead_zone = ctrl[5]
+    aw = int(ctrl[6])
+    t_track = ctrl[7]
+    k_hydr = act[0]
+    i_lim = act[1]
+    dead_band = act[2]
+    v_lim = act[3]
+    t_ctrl = ctrl_every * dt
+
+    # read x0 by a run-time index: run_any compiles this function for linear plants' x0
+    # of other lengths too (never called with them)
+    xi = np.empty(7)
+    for i in range(7):
+        xi[i] = x0[i]
+    zf0 = ground_w[0, 0]
+    zr0 = ground_w[0, 1]
+    xi[3] += (zf0 - zr0) / (a_m + b_m)
+    xi[4] += (b_m * zf0 + a_m * zr0) / (a_m + b_m)
+    x = (xi[0], xi[1], xi[2], xi[3], xi[4], xi[5], xi[6])
+    tip0 = tip_height_scalar(x[2], x[3], x[4], p)
+
+    ring = np.zeros(delay_steps + 1)
+    ring_len = delay_steps + 1
+    slot = 0
+    sensor_count = 0
+    ctrl_count = 0
+    meas = 0.0
+    i_noise = 0
+    integral = 0.0
+    d_term = 0.0
+    meas_prev = 0.0
+    v_cmd = 0.0
+    current = 0.0
+    first = True
+
+    for k in range(n_steps + 1):
+        l_c = x[2]
+        tip = tip_height_scalar(l_c, x[3], x[4], p)
+        if not (abs(tip - tip0) <= bound_m and l_lo < l_c < l_hi):
+            return k, True
+        h = tip - ground_h[k]
+
+        if sensor_count == 0:
+            sensor_count = sensor_every
+            m = h + noise[i_noise]
+            i_noise += 1
+            if first:
+                meas = m
+            else:
+                meas = sensor_a * meas + (1.0 - sensor_a) * m
+
+        if ctrl_count == 0:
+            ctrl_count = ctrl_every
+            v_cmd, current, integral, d_term, meas_prev = _command(
+                h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
+                dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+            )
+            first = False
+
+        sensor_count -= 1
+        ctrl_count -= 1
+        ring[slot] = v_cmd
+        slot += 1
+        if slot == ring_len:
+            slot = 0
+        u_act = ring[slot]
+
+        out[CH_H, k] = h
+        out[CH_H_REF, k] = h_ref[k]
+        out[CH_GROUND, k] = ground_h[k]
+        out[CH_ERROR, k] = h_ref[k] - h
+        out[CH_H_MEAS, k] = meas
+        out[CH_V_CMD, k] = v_cmd
+        out[CH_V, k] = x[0] if valve else u_act
+        out[CH_CURRENT, k] = current
+        out[CH_THETA, k] = x[3]
+        out[CH_HEAVE, k] = x[4]
+
+        if k < n_steps:
+            zf = ground_w[k, 0]
+            zr = ground_w[k, 1]
+            zfd = (ground_w[k + 1, 0] - zf) / dt
+            zrd = (ground_w[k + 1, 1] - zr) / dt
+            zf_mid = zf + 0.5 * dt * zfd
+            zr_mid = zr + 0.5 * dt * zrd
+            k1 = _nl_derivative(x, u_act, zf, zfd, zr, zrd, valve, w, zeta, p)
+            k2 = _nl_derivative(_axpy7(x, 0.5 * dt, k1), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p)
+            k3 = _nl_derivative(_axpy7(x, 0.5 * dt, k2), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p)
+            k4 = _nl_derivative(_axpy7(x, dt, k3), u_act, ground_w[k + 1, 0], zfd, ground_w[k + 1, 1], zrd,
+                                valve, w, zeta, p)
+            h6 = dt / 6.0
+            x = (
+                x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+                x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+                x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+                x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+                x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
+                x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
+                x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
+            )
+    return n_steps + 1, False
+
+
+@njit(cache=True)
+def run_any(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref, ground_h,
+            ground_w, noise, initial_height_m, x0, bound_m, out):
+    """:func:`run_loop_nonlinear` for kind ``PLANT_NONLINEAR_RK4``, else :func:`run_loop`."""
+    if dims[0] == PLANT_NONLINEAR_RK4:
+        return run_loop_nonlinear(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps,
+                                  dt, h_ref, ground_h, ground_w, noise, initial_height_m, x0, bound_m, out)
+    return run_loop(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref,
+                    ground_h, ground_w, noise, initial_height_m, x0, bound_m, out)
 
 
 @njit(cache=True)
@@ -378,7 +586,7 @@ def run_batch(
     for blk in prange(n_blocks):
         out = np.empty((N_CHANNELS, n_steps + 1))
         for r in range(blk * n_runs // n_blocks, (blk + 1) * n_runs // n_blocks):
-            n_rec, div = run_loop(
+            n_rec, div = run_any(
                 dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
                 h_ref, ground_h[r], ground_w[r], noise[r], initial_height_m, x0, bound_m, out,
             )

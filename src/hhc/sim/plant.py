@@ -23,20 +23,29 @@ such as ``hhc.models.multibody`` plugs into).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import ClassVar
 
 import control
 import numpy as np
 import scipy.linalg
 
 from hhc.errors import InputError
+from hhc.models import multibody as mb
+from hhc.sim import kernel
 from hhc.models.linearized import linearized_plant
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
 
 __all__ = [
     "LinearPlant",
+    "NonlinearPlant",
     "ActuatedPlant",
+    "PLANT_NONLINEAR_RK4",
+    "control_name",
+    "pack_nonlinear",
     "PLANT_LINEAR_ZOH",
     "PLANT_LINEAR_RK4",
     "published",
@@ -46,10 +55,12 @@ __all__ = [
     "pack",
 ]
 
-#: Kernel plant kinds. A nonlinear plant gets the next number and a branch in
-#: :func:`hhc.sim.kernel._derivative` / ``_outputs``.
+#: Kernel plant kinds: linear with exact ZOH steps, linear with RK4 steps
+#: (:func:`hhc.sim.kernel.run_loop`), nonlinear Eqs. (1)-(16) with RK4 steps
+#: (:func:`hhc.sim.kernel.run_loop_nonlinear`).
 PLANT_LINEAR_ZOH = 0
 PLANT_LINEAR_RK4 = 1
+PLANT_NONLINEAR_RK4 = kernel.PLANT_NONLINEAR_RK4
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -118,8 +129,19 @@ class LinearPlant:
         return cls(ss.A, ss.B, ss.C, ss.D, name=name or str(ss.name))
 
     def to_control(self) -> control.StateSpace:
-        """The plant as a python-control state space (input ``l_c_dot``, output ``h``)."""
-        return control.ss(self.a, self.b, self.c, self.d, inputs="l_c_dot", outputs="h", name=self.name)
+        """The plant as a python-control state space (input ``l_c_dot``, output ``h``).
+
+        python-control rejects system names with '.' (its separator of signal names), so
+        the python-control name is :func:`control_name` of the label ``name``.
+        """
+        return control.ss(self.a, self.b, self.c, self.d, inputs="l_c_dot", outputs="h", name=control_name(self.name))
+
+
+def control_name(label: str) -> str:
+    """``label`` as a python-control system name: runs of characters other than letters,
+    digits and '_' become one '_' (e.g. "published Eq. (20)" -> "published_Eq_20")."""
+    name = re.sub(r"[^0-9A-Za-z_]+", "_", label).strip("_")
+    return name or "plant"
 
 
 def published() -> LinearPlant:
@@ -250,3 +272,91 @@ def pack(sys: ActuatedPlant, kind: int, dt_s: float) -> tuple[np.ndarray, np.nda
     dims = np.array([kind, sys.n_states, sys.n_ground], dtype=np.int64)
     params = np.concatenate([a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel()])
     return dims, np.ascontiguousarray(params, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearPlant:
+    """The nonlinear combine + header model (Eqs. 1-16, :mod:`hhc.models.multibody`).
+
+    Velocity input (flow-control valve): the cylinder velocity dl_c/dt drives the header;
+    the body heaves and pitches on its tires, driven by the ground under the front and rear
+    tires (``ground_inputs``) and by the header's reaction. A run starts at the static
+    equilibrium of the set point ``height_m`` (:func:`hhc.analysis.equilibrium.equilibrium`),
+    and the plant output is the header tip height above the ground under it.
+
+    Attributes
+    ----------
+    params : MachineParams
+        The machine.
+    height_m : float or None
+        Header height set point of the initial equilibrium, m (None: ``params.h_set_m``).
+    name : str
+        A label.
+    """
+
+    params: MachineParams = field(default_factory=MachineParams)
+    height_m: float | None = None
+    name: str = "nonlinear Eqs. (1)-(16)"
+
+    #: Columns of the ground input: under the front and the rear tire.
+    ground_inputs: ClassVar[tuple[str, ...]] = ("z_front", "z_rear")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.params, MachineParams):
+            raise InputError(f"params = {self.params!r}: expected a hhc.params.MachineParams")
+        self.equilibrium  # noqa: B018  (fail early on an unreachable set point)
+
+    @cached_property
+    def equilibrium(self):
+        """The static equilibrium of the set point on flat ground (:class:`~hhc.analysis.equilibrium.Equilibrium`)."""
+        from hhc.analysis.equilibrium import equilibrium
+
+        return equilibrium(self.height_m, self.params)
+
+    @property
+    def set_point_m(self) -> float:
+        """Header height above ground at the initial equilibrium, m."""
+        return float(self.equilibrium.h_m)
+
+    @property
+    def n_states(self) -> int:
+        """Number of mechanical states (:data:`hhc.models.multibody.VELOCITY_STATES`)."""
+        return len(mb.VELOCITY_STATES)
+
+    def linearization(self) -> LinearPlant:
+        """The SISO linearization at the set point (:func:`hhc.analysis.linearize.nonlinear_plant`)."""
+        from hhc.analysis.linearize import nonlinear_plant
+
+        return LinearPlant.from_control(
+            nonlinear_plant(self.params, self.equilibrium.h_m), name=f"linearized {self.name}"
+        )
+
+
+def pack_nonlinear(
+    plant: NonlinearPlant, valve_omega_rad_s: float | None = None, valve_damping: float = 0.7
+) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
+    """``(dims, pp, x0)`` of a nonlinear plant for :func:`hhc.sim.kernel.run_loop_nonlinear`.
+
+    ``pp`` = [valve (0/1), omega (rad/s), zeta, a, b (m), open-triangle limits of l_c (m),
+    *:func:`hhc.models.multibody.pack_params`]; ``x0`` = (q, q', *equilibrium state), the
+    valve states at rest.
+    """
+    p = plant.params
+    valve = valve_omega_rad_s is not None
+    if valve and not (np.isfinite(valve_omega_rad_s) and valve_omega_rad_s > 0):
+        raise InputError(f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s")
+    if not (np.isfinite(valve_damping) and valve_damping > 0):
+        raise InputError(f"valve_damping = {valve_damping!r}: expected a finite number > 0")
+    head = [
+        1.0 if valve else 0.0,
+        float(valve_omega_rad_s) if valve else 0.0,
+        float(valve_damping),
+        p.a_m,
+        p.b_m,
+        abs(p.l_ins_m - p.l_f_m),
+        p.l_ins_m + p.l_f_m,
+    ]
+    pp = np.ascontiguousarray(np.concatenate([head, mb.pack_params(p)]), dtype=np.float64)
+    dims = np.array([PLANT_NONLINEAR_RK4, 2 + plant.n_states, 2], dtype=np.int64)
+    x0 = (0.0, 0.0) + tuple(float(v) for v in plant.equilibrium.x)
+    return dims, pp, x0

@@ -66,6 +66,8 @@ _SERIES = (
     "ground_front_m",
     "ground_rear_m",
 )
+#: Series only the nonlinear plant has.
+_BODY_SERIES = ("theta_rad", "heave_m")
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +94,8 @@ class SimulationResult:
     dt_s : integration step, s.
     band_m : half-width of the band for ``share_outside_band``, m.
     plant : plant label.
+    theta_rad : body pitch theta, rad (nonlinear plant only, else None).
+    heave_m : body heave v, m (nonlinear plant only, else None).
     """
 
     t_s: np.ndarray
@@ -111,17 +115,22 @@ class SimulationResult:
     dt_s: float
     band_m: float
     plant: str = ""
+    theta_rad: np.ndarray | None = None
+    heave_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in _SERIES:
+        for name in self._series_names():
             arr = getattr(self, name)
             arr.setflags(write=False)
+
+    def _series_names(self) -> tuple[str, ...]:
+        return _SERIES + tuple(name for name in _BODY_SERIES if getattr(self, name) is not None)
 
     def to_dataframe(self):
         """The series as a pandas DataFrame (one column per series, index-free)."""
         import pandas as pd
 
-        return pd.DataFrame({name: getattr(self, name) for name in _SERIES})
+        return pd.DataFrame({name: getattr(self, name) for name in self._series_names()})
 
     def _packed(self) -> np.ndarray:
         out = np.empty((kernel.N_CHANNELS, self.t_s.size))
