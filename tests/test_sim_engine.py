@@ -212,3 +212,16 @@ def test_sensor_sample_and_hold_and_pid_runs():
 def test_delay_not_a_multiple_of_the_step_is_refused():
     with pytest.raises(InputError, match="delay_s"):
         prepare("published", EQ30, ActuatorConfig(delay_s=0.3005), step=StepConfig(dt_s=1e-3))
+
+
+def test_to_control_accepts_labels_with_dots():
+    """python-control rejects '.' in system names; the label stays in LinearPlant.name."""
+    from hhc.models.published import published_plant
+
+    plant = published()
+    assert plant.name == "published Eq. (20)"
+    sys = plant.to_control()
+    assert "." not in sys.name
+    assert sys.input_labels == ["l_c_dot"] and sys.output_labels == ["h"]
+    for w in (0.1, 7.0, 12.9):
+        assert complex(sys(1j * w)) == pytest.approx(complex(published_plant()(1j * w)), rel=1e-9)
