@@ -142,3 +142,39 @@ def test_unstable_pi_is_reported_diverged():
     batch = loop.run_batch([None], reference_m=lambda t: PLANT.set_point_m + _step(t))
     assert batch.diverged_at_s[0] == pytest.approx(res.diverged_at_s)
 
+
+
+def test_matches_method_of_steps_with_actuator_nonlinearities_and_tire_ground():
+    """Valve, current and velocity limits, dead band, dead zone, blocks under header and tires.
+
+    Controller sampled every 10 ms so that the solve_ivp reference stays short; block
+    corners fall on the 10 ms grid, so the sampled tire ground of both is the same signal.
+    """
+    from hhc.sim.reference import ReferenceLoop, reference_response_nonlinear
+
+    act = ActuatorConfig.from_machine(
+        MACHINE, delay_s=paper.DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02
+    )
+    ctrl = ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI, dead_zone_m=0.01, period_s=0.01)
+    blocks = TrapezoidBlocks(height_m=0.1, ramp_length_m=0.5, top_length_m=1.0, spacing_m=8.0, count=1, start_m=4.0)
+    travel = Travel.from_machine(MACHINE, 2.0)
+    duration = 6.0
+
+    def ref(t):
+        return PLANT.set_point_m + 0.1 * (np.asarray(t) >= 0.5)
+
+    res = prepare(PLANT, ctrl, act, step=StepConfig(duration_s=duration)).run(ref, blocks, travel)
+    ground = travel.ground(blocks, np.arange(round(duration / 0.01) + 1) * 0.01)
+    loop = ReferenceLoop(
+        kp=paper.EQ30_KP, ki=paper.EQ30_KI, dead_zone_m=0.01, delay_s=paper.DELAY_S, period_s=0.01,
+        k_hydr=act.k_hydr_m_s_A, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02,
+        valve_omega_rad_s=act.valve_omega_rad_s, valve_damping=act.valve_damping,
+    )
+    t, h = reference_response_nonlinear(
+        MACHINE, loop, duration, lambda s: float(ref(s)),
+        ground_m=lambda s: float(blocks.elevation_m(travel.positions_m(s)[0])),
+        tire_ground_m=(ground.z_front_m, ground.z_rear_m),
+    )
+    assert np.ptp(h) > 0.3 and np.ptp(res.theta_rad) > 0.01
+    np.testing.assert_allclose(res.t_s[::10], t, atol=1e-12)
+    assert np.max(np.abs(res.h_m[::10] - h)) < 1e-6

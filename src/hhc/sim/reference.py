@@ -14,6 +14,10 @@ matrices (no matrix exponential), the delay is a list of past commands indexed b
 and the controller is written again in plain Python. It covers what the cross-checks need:
 P/PI with a position dead zone, clamping anti-windup, current and velocity limits, valve
 dead band and valve dynamics; no sensor noise or filter. The benchmark reuses it.
+
+:func:`reference_response_nonlinear` closes the same loop around the nonlinear model of
+Eqs. (1)-(16) (:func:`hhc.models.multibody.velocity_rhs_kernel`), from the static
+equilibrium of the set point, with the ground under the tires driving the body.
 """
 
 from __future__ import annotations
@@ -25,7 +29,10 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-__all__ = ["ReferenceLoop", "reference_response"]
+from hhc.models import multibody as mb
+from hhc.params.machine import MachineParams
+
+__all__ = ["ReferenceLoop", "reference_response", "reference_response_nonlinear"]
 
 
 @dataclass(frozen=True)
@@ -80,30 +87,53 @@ def reference_response(
     c = np.asarray(c, dtype=float).reshape(-1)
     n = a.shape[0]
     ground = ground_m or (lambda t: 0.0)
+    h0 = reference_m(0.0) + ground(0.0)
+    nv = 0 if loop.valve_omega_rad_s is None else 2
+
+    def plant_rhs(t, x, l_c_dot):
+        return a @ x + b * l_c_dot
+
+    def height(z: np.ndarray, t: float) -> float:
+        return h0 + float(c @ z[nv:]) - ground(t)
+
+    return _method_of_steps(plant_rhs, np.zeros(n), height, loop, duration_s, reference_m, rtol, atol, rest_is_fixed=True)
+
+
+def _method_of_steps(
+    plant_rhs: Callable[[float, np.ndarray, float], np.ndarray],
+    x0: np.ndarray,
+    height: Callable[[np.ndarray, float], float],
+    loop: ReferenceLoop,
+    duration_s: float,
+    reference_m: Callable[[float], float],
+    rtol: float,
+    atol: float,
+    rest_is_fixed: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled loop around ``plant_rhs(t, x, l_c_dot)``, valve in front if the loop has one.
+
+    ``height(z, t)`` is the height above ground from the full state z (valve states first).
+    ``rest_is_fixed``: a zero state with zero input stays zero (true for the linear plant
+    in deviations), so such intervals are skipped.
+    """
     period = loop.period_s
     n_samples = int(round(duration_s / period))
     delay_samples = int(round(loop.delay_s / period))
     if abs(delay_samples * period - loop.delay_s) > 1e-12:
         raise ValueError("the reference needs the delay to be a whole number of controller periods")
-    h0 = reference_m(0.0) + ground(0.0)
 
     if loop.valve_omega_rad_s is None:
         def rhs(t, z, u):
-            return a @ z + b * u
-        size = n
+            return plant_rhs(t, z, u)
+        z = np.array(x0, dtype=float)
     else:
         w, zeta = loop.valve_omega_rad_s, loop.valve_damping
 
         def rhs(t, z, u):
             q, q_dot, x = z[0], z[1], z[2:]
-            return np.concatenate(([q_dot, w * w * (u - q) - 2 * zeta * w * q_dot], a @ x + b * q))
-        size = n + 2
+            return np.concatenate(([q_dot, w * w * (u - q) - 2 * zeta * w * q_dot], plant_rhs(t, x, q)))
+        z = np.concatenate(([0.0, 0.0], x0))
 
-    def height(z: np.ndarray, t: float) -> float:
-        x = z if loop.valve_omega_rad_s is None else z[2:]
-        return h0 + float(c @ x) - ground(t)
-
-    z = np.zeros(size)
     commands: list[float] = []  # velocity command issued at t_k, after limits and dead band
     integral = 0.0
     t_out = np.arange(n_samples + 1) * period
@@ -126,8 +156,67 @@ def reference_response(
         if k == n_samples:
             break
         u_delayed = commands[k - delay_samples] if k >= delay_samples else 0.0
-        if u_delayed == 0.0 and not np.any(z):
+        if rest_is_fixed and u_delayed == 0.0 and not np.any(z):
             continue  # at rest with no input: the state stays zero
         sol = solve_ivp(rhs, (t, t + period), z, args=(u_delayed,), method="DOP853", rtol=rtol, atol=atol)
         z = sol.y[:, -1]
     return t_out, h_out
+
+
+def reference_response_nonlinear(
+    params: MachineParams,
+    loop: ReferenceLoop,
+    duration_s: float,
+    reference_m: Callable[[float], float],
+    *,
+    height_m: float | None = None,
+    ground_m: Callable[[float], float] | None = None,
+    tire_ground_m: tuple[np.ndarray, np.ndarray] | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Height above ground of the loop around the nonlinear model (Eqs. 1-16), t_k = k period_s.
+
+    The plant is :func:`hhc.models.multibody.velocity_rhs_kernel` (the array kernel, not
+    the scalar one the engine uses), started at the static equilibrium of ``height_m``;
+    the height is the ``h`` output of :func:`~hhc.models.multibody.velocity_output_kernel`
+    with z_h = ``ground_m(t)``.
+
+    Parameters
+    ----------
+    tire_ground_m : (z_front, z_rear), optional
+        Ground under the tires at t_k (m, arrays of duration / period + 1 samples), linear
+        in time between samples (the engine's reading of sampled ground); the body starts
+        shifted rigidly onto the ground at t = 0. None: level ground under the tires.
+    """
+    from hhc.analysis.equilibrium import equilibrium
+
+    packed = mb.pack_params(params)
+    ground = ground_m or (lambda t: 0.0)
+    period = loop.period_s
+    n = int(round(duration_s / period))
+    zf_s, zr_s = (np.zeros(n + 1), np.zeros(n + 1)) if tire_ground_m is None else map(np.asarray, tire_ground_m)
+    if zf_s.shape != (n + 1,) or zr_s.shape != (n + 1,):
+        raise ValueError(f"tire_ground_m: expected two arrays of {n + 1} samples")
+    x0 = equilibrium(height_m, params).state
+    wb = params.a_m + params.b_m
+    x0[1] += (zf_s[0] - zr_s[0]) / wb
+    x0[2] += (params.b_m * zf_s[0] + params.a_m * zr_s[0]) / wb
+    nv = 0 if loop.valve_omega_rad_s is None else 2
+
+    def tires(t: float) -> tuple[float, float, float, float]:
+        k = min(n - 1, max(0, int(math.floor(t / period + 1e-9))))
+        s = t - k * period
+        dzf = (zf_s[k + 1] - zf_s[k]) / period
+        dzr = (zr_s[k + 1] - zr_s[k]) / period
+        return zf_s[k] + s * dzf, dzf, zr_s[k] + s * dzr, dzr
+
+    def plant_rhs(t, x, l_c_dot):
+        zf, dzf, zr, dzr = tires(t)
+        return mb.velocity_rhs_kernel(x, np.array([l_c_dot, zf, dzf, zr, dzr, 0.0, 0.0]), packed)
+
+    def height(z: np.ndarray, t: float) -> float:
+        u = np.array([0.0, 0.0, 0.0, 0.0, 0.0, ground(t), 0.0])
+        return float(mb.velocity_output_kernel(z[nv:], u, packed)[0])
+
+    return _method_of_steps(plant_rhs, x0, height, loop, duration_s, reference_m, rtol, atol)
