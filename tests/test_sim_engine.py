@@ -225,3 +225,22 @@ def test_to_control_accepts_labels_with_dots():
     assert sys.input_labels == ["l_c_dot"] and sys.output_labels == ["h"]
     for w in (0.1, 7.0, 12.9):
         assert complex(sys(1j * w)) == pytest.approx(complex(published_plant()(1j * w)), rel=1e-9)
+
+
+def test_benchmark_script_runs_a_tiny_version():
+    """benchmarks/bench_simulate.py is a script; its cases run on 0.5 s and agree with their references."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_simulate.py"
+    spec = importlib.util.spec_from_file_location("bench_simulate", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    a = bench.case_a(1, duration_s=2.0)
+    b = bench.case_b(1, run_baseline=True, check_reference=True, duration_s=2.0)
+    c = bench.case_c(2, check_reference=True, duration_s=0.5)
+    for case in (a, b):
+        assert {"hhc_s", "baseline_s", "ratio", "max_dev_m"} <= set(case) and not case["diverged"]
+        assert case["max_dev_m"] < TOL_M
+    assert c["runs_per_s"] > 0 and c["max_dev_m"] < TOL_M and c["run0_matches_batch"]
+    assert bench.machine()["numba_threads"] >= 1

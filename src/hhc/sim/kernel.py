@@ -459,14 +459,20 @@ def run_loop_nonlinear(
             k4 = _nl_derivative(_axpy7(x, dt, k3), u_act, ground_w[k + 1, 0], zfd, ground_w[k + 1, 1], zrd,
                                 valve, w, zeta, p)
             h6 = dt / 6.0
+            q = x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+            qd = x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+            pth = x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+            pv = x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+            # the valve states and the momenta decay towards 0 at rest (in a dead zone):
+            # flush them before they turn subnormal (that made such runs 3x slower)
             x = (
-                x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-                x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+                q if abs(q) > _TINY else 0.0,
+                qd if abs(qd) > _TINY else 0.0,
                 x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
                 x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
                 x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
-                x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
-                x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
+                pth if abs(pth) > _TINY else 0.0,
+                pv if abs(pv) > _TINY else 0.0,
             )
     return n_steps + 1, False
 
