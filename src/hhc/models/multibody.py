@@ -408,12 +408,21 @@ def force_system(params: MachineParams | None = None, name: str = "combine_force
 
 
 @numba.njit(cache=True)
+def _outside_triangle(l_c, p):
+    return not (abs(p[_L_INS] - p[_L_F]) < l_c < p[_L_INS] + p[_L_F])
+
+
+@numba.njit(cache=True, error_model="numpy")
 def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
     """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
 
     Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
-    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`.
+    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`. Where the cylinder triangle
+    of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
+    can report divergence.
     """
+    if _outside_triangle(l_c, p):
+        return math.nan, math.nan, math.nan, math.nan, math.nan
     g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
     beta = p[_GAMMA0] - g - th
     ang_a = th - p[_PHI_T1]
@@ -451,9 +460,12 @@ def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_d
     return l_c_dot, thd, vd, q_th + dtdth, q_v
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def tip_height_scalar(l_c, th, v, p):
-    """Header tip height above the level datum, m (the ``h`` output plus z_h)."""
+    """Header tip height above the level datum, m (the ``h`` output plus z_h); NaN where
+    the cylinder triangle of Eq. (1) does not close."""
+    if _outside_triangle(l_c, p):
+        return math.nan
     g = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])[0]
     ang_tip = p[_GAMMA0] - g - th + p[_ZETA_H]
     return p[_H] + v + p[_L_T1] * math.sin(th - p[_PHI_T1]) - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)

@@ -295,7 +295,7 @@ def run_loop(
     return n_steps + 1, False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nl_derivative(x, u, zf, zfd, zr, zrd, valve, w, zeta, p):
     """d/dt of (q, q', l_c, theta, v, p_theta, p_v): Eq. (22) valve and Eqs. (1)-(16).
 
@@ -320,7 +320,7 @@ def _axpy7(x, h, k):
             x[5] + h * k[5], x[6] + h * k[6])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_loop_nonlinear(
     dims,
     pp,
@@ -352,7 +352,9 @@ def run_loop_nonlinear(
     ground linear in time between samples (its rate the finite difference of the
     samples). The height above ground is tip height - z_h (``initial_height_m`` unused);
     the run diverges when the tip leaves +-``bound_m`` around its start, or the cylinder
-    leaves the open triangle of Eq. (1), where the geometry has no solution.
+    leaves the open triangle of Eq. (1), where the geometry has no solution. Compiled with
+    numpy's error model: a division by zero in a diverging run gives inf/NaN, which the
+    divergence check reports, instead of raising.
     """
     valve = pp[0] != 0.0
     w = pp[1]
