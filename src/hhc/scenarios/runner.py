@@ -26,11 +26,13 @@ from hhc.params.io import machine_from_mapping
 from hhc.params.machine import MachineParams
 from hhc.scenarios.schema import Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, LinearPlant, SensorConfig, StepConfig, prepare
-from hhc.sim.plant import linearized, published
+from hhc.sim.plant import NonlinearPlant, linearized, published
 from hhc.sim.result import SimulationResult
 from hhc import terrain as tr
 
 __all__ = ["CaseResult", "SweepResult", "ScenarioResult", "run_scenario", "build_case"]
+
+Plant = LinearPlant | NonlinearPlant
 
 Progress = Callable[[str, int, int], None]
 
@@ -42,7 +44,7 @@ class CaseBuild:
     name: str
     spec: Scenario
     machine: MachineParams
-    plant: LinearPlant
+    plant: Plant
     plant_tf: control.TransferFunction
     controller: ControllerConfig
     actuator: ActuatorConfig
@@ -151,8 +153,15 @@ class ScenarioResult:
         }
 
 
-def _plant(kind: str, params: MachineParams) -> tuple[LinearPlant, control.TransferFunction]:
-    """The simulation plant and the transfer function the analysis uses for it."""
+def _plant(kind: str, params: MachineParams, height_m: float) -> tuple[Plant, control.TransferFunction]:
+    """The simulation plant and the transfer function the analysis uses for it (for the
+    nonlinear model: its linearization at the reference height)."""
+    if kind == "nonlinear":
+        from hhc.analysis.linearize import nonlinear_plant
+
+        plant = NonlinearPlant(params, height_m=height_m)
+        tf = control.tf(control.minreal(control.tf(nonlinear_plant(params, height_m)), tol=1e-6, verbose=False))
+        return plant, tf
     if kind == "published":
         return published(), plant_tf("published", params)
     if kind == "linearized":
@@ -160,7 +169,7 @@ def _plant(kind: str, params: MachineParams) -> tuple[LinearPlant, control.Trans
     if kind == "testbed":
         tf = testbed_plant()
         return LinearPlant.from_control(tf, name="test bed (Fig. 5)"), tf
-    raise InputError(f"plant.kind = {kind!r}: expected 'published', 'linearized' or 'testbed'")
+    raise InputError(f"plant.kind = {kind!r}: expected 'published', 'linearized', 'nonlinear' or 'testbed'")
 
 
 def _terrain(spec: Any) -> tr.Terrain | None:
@@ -211,7 +220,7 @@ def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild
     t = spec.travel
     travel = tr.Travel.from_machine(params, t.speed_m_s, header_lead_m=t.header_lead_m,
                                     header_only=t.header_only, start_m=t.start_m)
-    build = CaseBuild(name, spec, params, *_plant(spec.plant.kind, params), controller, actuator, sensor, step,
+    build = CaseBuild(name, spec, params, *_plant(spec.plant.kind, params, spec.reference.height_m), controller, actuator, sensor, step,
                       _terrain(spec.terrain), travel)
     prepare(build.plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
     if spec.experiment == "sine-sweep" and spec.sweep is None:

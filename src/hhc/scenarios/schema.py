@@ -38,9 +38,11 @@ NonNegFloat = Annotated[float, Field(ge=0)]
 
 
 class PlantSpec(_Spec):
-    """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19) or ``testbed`` (Fig. 5: G/s)."""
+    """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19), ``nonlinear`` (Eqs. 1-16, started
+    at the static equilibrium of the reference height; the tires feel the terrain unless
+    ``travel.header_only``) or ``testbed`` (Fig. 5: G/s)."""
 
-    kind: Literal["published", "linearized", "testbed"] = "published"
+    kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
 
 
 class ActuatorSpec(_Spec):
