@@ -5,7 +5,9 @@
 - phase margin: 180 deg + angle L(j omega_c) at the gain crossovers |L| = 1; the
   smallest is reported.
 - delay margin: the extra delay the loop tolerates, min over crossovers of
-  (phase margin in rad) / omega_c; only meaningful for a stable loop.
+  (phase margin in rad, taken in [0, 2 pi)) / omega_c: the delay that turns L(j omega_c)
+  onto -1. Only meaningful for a stable loop (a negative phase margin at one crossover of
+  a stable, conditionally stable loop still needs a positive extra delay to reach -1).
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ def margins(loop: DelayedTF) -> Margins:
     for x in gain_crossovers:
         pm = 180.0 + np.degrees(np.angle(loop.freqresp(np.array([x]))[0]))
         pm = (pm + 180.0) % 360.0 - 180.0
-        dm_x = np.radians(pm) / x
+        dm_x = np.radians(pm % 360.0) / x
         if abs(pm) < abs(pm_deg) or not np.isfinite(pm_deg):
             pm_deg, wc = pm, x
         dm = min(dm, dm_x)

@@ -75,8 +75,7 @@ def grid_metrics(
     cross = np.flatnonzero((mag[:-1] - 1.0) * (mag[1:] - 1.0) < 0)
     dm = np.inf
     for i in cross:
-        pm = np.pi + np.angle(l_jw[i])
-        pm = (pm + np.pi) % (2 * np.pi) - np.pi
+        pm = (np.pi + np.angle(l_jw[i])) % (2 * np.pi)  # extra phase lag that reaches -1
         dm = min(dm, pm / omega_rad_s[i])
     return bool(stable), bw, ms, float(dm)
 
@@ -129,15 +128,25 @@ def tune_pid(
         return stable, bw, ms, dm, excess
 
     def cost(x: np.ndarray) -> float:
+        # feasibility first: any feasible point beats every infeasible one
         stable, bw, _, _, excess = violation(c_jw(controller(x)) * l0)
         if not stable:
-            return 10.0
-        return -min(bw, 10.0) + 10.0 * excess
+            return 1e3
+        if excess > 0:
+            return 1.0 + excess
+        return -min(bw, 50.0)
 
     bounds = [(-3.0, 1.0), (-4.0, 1.0)] + ([(-4.0, 0.0)] if structure == "PID" else [])
     res = differential_evolution(cost, bounds, seed=seed, tol=1e-8, maxiter=300, popsize=25, polish=False)
-    best = controller(res.x)
-    stable, bw, ms, dm, excess = violation(c_jw(best) * l0)
+    x = np.array(res.x)
+    # the penalty optimum can sit a hair outside the constraints: scale all gains down
+    # (less gain lowers Ms and raises the delay margin) until it is inside
+    for _ in range(400):
+        stable, bw, ms, dm, excess = violation(c_jw(controller(x)) * l0)
+        if stable and excess <= 0:
+            break
+        x = x - np.log10(1.002)
+    best = controller(x)
     if not stable or excess > 0:
         raise RuntimeError("no PID gains met the constraints (Ms, delay margin, rejection) on this loop")
     return TuningResult(best, bw, ms, dm, ms_max, delay_margin_min_s)

@@ -19,6 +19,14 @@ import numpy as np
 
 from hhc.errors import InputError
 from hhc.analysis.limits import plant_tf
+from hhc.controllers.design import Design, design_controller
+from hhc.controllers.lookahead import (
+    TerrainMap,
+    TerrainSensor,
+    feedforward_command,
+    feedforward_lead_s,
+    preview_targets,
+)
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
 from hhc.models.testbed import testbed_plant
@@ -52,6 +60,7 @@ class CaseBuild:
     step: StepConfig
     terrain: tr.Terrain | None
     travel: tr.Travel
+    design: Design | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,24 +217,72 @@ def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild
         dead_band_a=a.dead_band_a,
     )
     c = spec.controller
-    controller = ControllerConfig(
-        kind=c.kind, kp_m_s_per_m=c.kp_m_s_per_m, ki_m_s_per_m_s=c.ki_m_s_per_m_s,
-        kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s, derivative_filter_s=c.derivative_filter_s,
-        dead_zone_m=c.dead_zone_m, anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s,
-        period_s=c.period_s,
-    )
+    plant, tf = _plant(spec.plant.kind, params, spec.reference.height_m)
+    design = None
+    if c.design is not None:
+        try:
+            design = design_controller(c.design, tf, actuator.delay_s, c.period_s or DEFAULT_DESIGN_PERIOD_S,
+                                       preview=_preview(c.design, c.preview, spec.sensor.seed))
+        except (ValueError, RuntimeError) as err:
+            raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
+        controller = _design_config(design, c)
+    else:
+        controller = ControllerConfig(
+            kind=c.kind, kp_m_s_per_m=c.kp_m_s_per_m, ki_m_s_per_m_s=c.ki_m_s_per_m_s,
+            kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s, derivative_filter_s=c.derivative_filter_s,
+            dead_zone_m=c.dead_zone_m, anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s,
+            period_s=c.period_s,
+        )
     s = spec.sensor
     sensor = SensorConfig(period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz)
     step = StepConfig(duration_s=spec.duration_s, dt_s=spec.dt_s)
     t = spec.travel
     travel = tr.Travel.from_machine(params, t.speed_m_s, header_lead_m=t.header_lead_m,
                                     header_only=t.header_only, start_m=t.start_m)
-    build = CaseBuild(name, spec, params, *_plant(spec.plant.kind, params, spec.reference.height_m), controller, actuator, sensor, step,
-                      _terrain(spec.terrain), travel)
+    build = CaseBuild(name, spec, params, plant, tf, controller, actuator, sensor, step,
+                      _terrain(spec.terrain), travel, design)
     prepare(build.plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
     if spec.experiment == "sine-sweep" and spec.sweep is None:
         raise InputError(f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)")
     return build
+
+
+#: Controller period of the sampled designs (Smith, LQG, skyhook) when the scenario sets none, s.
+DEFAULT_DESIGN_PERIOD_S = 0.01
+
+
+def _preview(name: str, p: Any, seed: int) -> TerrainSensor | TerrainMap | None:
+    if name == "lookahead-sensor":
+        return TerrainSensor(p.lead_m, p.sample_rate_hz, p.noise_std_m, p.outlier_rate, p.outlier_height_m,
+                             p.median_window if p.median_window % 2 else p.median_window + 1, seed + 1000)
+    if name == "lookahead-map":
+        return TerrainMap(p.map_resolution_m, p.map_noise_std_m, p.map_bias_m, p.gnss_error_std_m,
+                          p.gnss_correlation_s, p.latency_s, seed + 2000)
+    return None
+
+
+def _design_config(design: Design, c: Any) -> ControllerConfig:
+    """The engine's controller for a design: a PI/PID, or a discrete state space."""
+    if design.pid is not None:
+        pid = design.pid
+        return ControllerConfig(
+            kind="pid" if pid.kd else "pi", kp_m_s_per_m=pid.kp, ki_m_s_per_m_s=pid.ki,
+            kd_m_s_per_m_per_s=pid.kd, derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
+            anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s, period_s=c.period_s,
+        )
+    return ControllerConfig.from_statespace(design.statespace)
+
+
+def feedforward_series(build: CaseBuild) -> np.ndarray | None:
+    """The look-ahead command of a ``lookahead-*`` design over the run (m/s), or None."""
+    design = build.design
+    if design is None or design.preview is None or build.terrain is None:
+        return None
+    t = np.arange(build.step.n_steps + 1) * build.step.dt_s
+    x_h = build.travel.positions_m(t)[0]
+    horizon = build.actuator.delay_s + feedforward_lead_s(design.inverse, design.filter_s)
+    target = preview_targets(design.preview, build.terrain, t, x_h, build.travel.speed_m_s, horizon)
+    return feedforward_command(target, build.step.dt_s, build.plant_tf, design.inverse, design.filter_s)
 
 
 def _reference(spec: Scenario):
@@ -321,7 +378,10 @@ def run_scenario(
             results.append(CaseResult(b.name, b, sweep=_run_sweep(b, progress)))
         else:
             loop = prepare(b.plant, b.controller, b.actuator, b.sensor, b.step)
-            res = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m)
+            ff = feedforward_series(b)
+            extra = {} if ff is None else {"feedforward_m_s": ff}
+            res = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m,
+                           **extra)
             results.append(CaseResult(b.name, b, result=res))
             if progress:
                 progress(b.name, 1, 1)

@@ -62,9 +62,34 @@ class SensorSpec(_Spec):
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
 
 
-class ControllerSpec(_Spec):
-    """P (with dead zone), PI or PID; output is a cylinder velocity command (m/s)."""
+class PreviewSpec(_Spec):
+    """Look-ahead preview sources (used by the ``lookahead-*`` designs)."""
 
+    lead_m: NonNegFloat = 3.0
+    sample_rate_hz: PositiveFloat = 50.0
+    noise_std_m: NonNegFloat = 0.01
+    outlier_rate: float = Field(0.05, ge=0, le=1)
+    outlier_height_m: NonNegFloat = 0.15
+    median_window: int = Field(7, ge=1)
+    map_resolution_m: PositiveFloat = 1.0
+    map_noise_std_m: NonNegFloat = 0.01
+    map_bias_m: float = Field(0.0, gt=-1, lt=1)
+    gnss_error_std_m: NonNegFloat = 0.05
+    gnss_correlation_s: PositiveFloat = 10.0
+    latency_s: NonNegFloat = 0.05
+    inverse: Literal["kinematic", "full"] = "kinematic"
+    filter_s: PositiveFloat = 0.05
+
+
+DesignName = Literal["pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"]
+
+
+class ControllerSpec(_Spec):
+    """P (with dead zone), PI or PID by gains, or a named ``design`` (see
+    :mod:`hhc.controllers.design`); the output is a cylinder velocity command (m/s)."""
+
+    design: DesignName | None = None
+    preview: PreviewSpec = PreviewSpec()
     kind: Literal["p", "pi", "pid"] = "pi"
     kp_m_s_per_m: NonNegFloat = 0.1482
     ki_m_s_per_m_s: NonNegFloat = 0.018
