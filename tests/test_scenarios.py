@@ -213,3 +213,10 @@ def test_set_overrides_win_over_cases():
 def test_load_scenario_errors():
     with pytest.raises(InputError, match="not a shipped scenario"):
         load_scenario("nope")
+
+
+def test_overrides_apply_to_scenarios_without_cases():
+    spec, src = load_scenario("field-iso-c")
+    res = run_scenario(spec, src, overrides={"duration_s": 2.0, "travel.speed_m_s": 1.0})
+    assert res.cases[0].result.t_s[-1] == pytest.approx(2.0)
+    assert res.cases[0].build.travel.speed_m_s == 1.0

@@ -235,9 +235,11 @@ class Scenario(_Spec):
         """(name, scenario with the case's keys applied) for every case; the scenario
         itself, under its own name, when it has none. ``overrides`` (``--set``) are applied
         after each case's own keys, so the command line wins."""
-        if not self.cases:
-            return [(self.name, self)]
         base = self.model_dump(exclude={"cases"})
+        if not self.cases:
+            if not overrides:
+                return [(self.name, self)]
+            return [(self.name, parse_scenario(apply_overrides(base, overrides, source), source))]
         out = []
         for case in self.cases:
             label = f"{source}, case '{case.name}'"
