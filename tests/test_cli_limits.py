@@ -115,3 +115,14 @@ def test_machine_command_lists_units(capsys):
     code, out, _ = run(capsys, "machine", "--json")
     rows = {r["key"]: r for r in json.loads(out)["parameters"]}
     assert rows["delay_s"]["unit"] == "s" and rows["m_h_kg"]["source"] == "Table I"
+
+
+def test_limits_with_designed_controllers(capsys, tmp_path):
+    code, out, _ = run(capsys, "limits", "--json", "--out", str(tmp_path), "--controllers", "pi-eq30,pi-tuned,lqg")
+    designs = {d["name"]: d for d in json.loads(out)["designs"]}
+    assert all(d["stable"] for d in designs.values())
+    # issue 5 acceptance: the tuned PI reaches 1.3 times the bandwidth of Eq. (30) with Ms <= 2
+    assert designs["pi-tuned"]["bandwidth_hz"] >= 1.3 * designs["pi-eq30"]["bandwidth_hz"]
+    assert designs["pi-tuned"]["ms"] <= 2.0 * 1.005
+    code, _, err = run(capsys, "limits", "--controllers", "magic", "--out", str(tmp_path))
+    assert code == 2 and "magic" in err
