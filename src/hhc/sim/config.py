@@ -5,12 +5,14 @@ limits, cylinder velocity limit, dead band, sensor rate and noise) are documente
 that switch the feature off, so that the default loop is the paper's linear loop of
 Section IV: controller -> exact delay T -> plant.
 
-- :class:`ControllerConfig`: P with the position dead zone of Section III-A / Fig. 7, and
-  PI / PID (Eqs. 30-31) with anti-windup. The output is the cylinder velocity command in
-  m/s (the gains of Eqs. (30)-(31) act on P_com directly); the valve current is that
-  command divided by k_hydr.
+- :class:`ControllerConfig`: P with the position dead zone of Section III-A / Fig. 7,
+  PI / PID (Eqs. 30-31) with anti-windup, and any discrete LTI controller (LQG, Smith
+  predictor, skyhook: kind "lti", from matrices or a python-control ``StateSpace``). The
+  output is the cylinder velocity command in m/s (the gains of Eqs. (30)-(31) act on
+  P_com directly); the valve current is that command divided by k_hydr.
 - :class:`ActuatorConfig`: Eq. (23) k_hydr and delay T, the Eq. (22) valve, limits.
-- :class:`SensorConfig`: sample period, seeded Gaussian noise, first-order low-pass.
+- :class:`SensorConfig`: sample period, seeded Gaussian noise, first-order low-pass; noise
+  of the header's absolute vertical velocity (IMU) read by two-input LTI controllers.
 - :class:`StepConfig`: integration step, controller period, duration, divergence bound.
 """
 
@@ -35,7 +37,7 @@ __all__ = [
     "ANTI_WINDUP_KINDS",
 ]
 
-CONTROLLER_KINDS = {"p": 0, "pi": 1, "pid": 2}
+CONTROLLER_KINDS = {"p": 0, "pi": 1, "pid": 2, "lti": 3}
 ANTI_WINDUP_KINDS = {"none": 0, "clamping": 1, "back-calculation": 2}
 
 
@@ -65,9 +67,19 @@ def integer_ratio(name: str, period_s: float, dt_s: float) -> int:
 class ControllerConfig:
     """Height controller; output = cylinder velocity command (m/s).
 
+    Kind "lti" is a discrete state space sampled every ``period_s``::
+
+        x_c[k+1] = A x_c[k] + B y_c[k],    u[k] = C x_c[k] + D y_c[k],
+
+    with ``y_c = [e]`` (one input) or ``y_c = [e, w_abs]`` (two inputs), e = h_ref -
+    h_measured (m) and w_abs the measured absolute vertical velocity of the header tip
+    (m/s, an IMU on the header; see :class:`SensorConfig`). x_c starts at zero. Build it
+    with :meth:`lti` or :meth:`from_statespace`. It has no dead zone and no anti-windup:
+    its state evolves linearly whatever the actuator does.
+
     Attributes
     ----------
-    kind : {"p", "pi", "pid"}
+    kind : {"p", "pi", "pid", "lti"}
     kp_m_s_per_m : float
         Proportional gain, (m/s) per m of height error (Eq. 30: 0.1482).
     ki_m_s_per_m_s : float
@@ -88,7 +100,15 @@ class ControllerConfig:
         Back-calculation tracking time constant, s.
     period_s : float or None
         Controller sample period, s; None means the integration step. Must be an integer
-        multiple of the step.
+        multiple of the step. Required for kind "lti" (the period of its matrices).
+    lti_a, lti_b, lti_c, lti_d : tuple of tuple of float
+        Kind "lti" only: the discrete matrices A (n, n), B (n, m), C (1, n), D (1, m),
+        m = 1 or 2 inputs, n >= 0 states; units: u in m/s, e in m, w_abs in m/s.
+        Empty for the other kinds. Stored as tuples so the settings stay hashable.
+    name : str
+        A label (kind "lti": e.g. "lqg", "smith"); empty: the kind.
+
+    The gains, derivative filter, anti-windup and tracking time are ignored by kind "lti".
     """
 
     kind: Literal["p", "pi", "pid"] = "pi"
@@ -100,6 +120,11 @@ class ControllerConfig:
     anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping"
     tracking_time_s: float = 1.0
     period_s: float | None = None
+    lti_a: tuple[tuple[float, ...], ...] = ()
+    lti_b: tuple[tuple[float, ...], ...] = ()
+    lti_c: tuple[tuple[float, ...], ...] = ()
+    lti_d: tuple[tuple[float, ...], ...] = ()
+    name: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -114,6 +139,132 @@ class ControllerConfig:
         _check("tracking_time_s", self.tracking_time_s, lo=0.0, lo_open=True)
         if self.period_s is not None:
             _check("controller period_s", self.period_s, lo=0.0, lo_open=True)
+        if self.kind == "lti":
+            self._check_lti()
+        elif self.lti_a or self.lti_b or self.lti_c or self.lti_d:
+            raise InputError(f"controller kind = {self.kind!r} with lti_a/lti_b/lti_c/lti_d: expected kind 'lti'")
+
+    def _check_lti(self) -> None:
+        label = f"lti controller {self.name!r}" if self.name else "lti controller"
+        if self.dead_zone_m > 0.0:
+            raise InputError(f"{label}: dead_zone_m = {self.dead_zone_m!r}; expected 0 (no dead zone with kind 'lti')")
+        if self.period_s is None:
+            raise InputError(f"{label}: period_s = None; expected the sample period of its discrete matrices, s")
+        mats = {}
+        for key in ("a", "b", "c", "d"):
+            raw = getattr(self, f"lti_{key}")
+            try:
+                m = np.array(raw, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"{label}: matrix {key.upper()} = {raw!r}; expected a 2-D array of numbers") from None
+            if m.ndim == 1 and m.size == 0:
+                m = m.reshape(0, 0)  # no rows: A and B of a controller without states
+            if m.ndim != 2:
+                raise InputError(f"{label}: matrix {key.upper()} has shape {m.shape}; expected 2-D")
+            if not np.all(np.isfinite(m)):
+                raise InputError(f"{label}: matrix {key.upper()} has non-finite entries; expected finite")
+            mats[key] = m
+        d = mats["d"]
+        if d.shape not in ((1, 1), (1, 2)):
+            raise InputError(f"{label}: D has shape {d.shape}; expected (1, 1) (input e) or (1, 2) (inputs e, w_abs)")
+        n, m_in = mats["a"].shape[0], d.shape[1]
+        for key, shape in (("a", (n, n)), ("b", (n, m_in)), ("c", (1, n))):
+            got = mats[key].shape
+            if got != shape and not (n == 0 and key == "b" and got == (0, 0)):
+                raise InputError(
+                    f"{label}: {key.upper()} has shape {got}; expected {shape} (A n x n, B n x m, C 1 x n, D 1 x m)"
+                )
+
+    @property
+    def lti_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Kind "lti": (A, B, C, D) as float arrays of shapes (n, n), (n, m), (1, n), (1, m)."""
+        if self.kind != "lti":
+            raise InputError(f"controller kind = {self.kind!r}: only kind 'lti' has matrices")
+        m = len(self.lti_d[0])
+        n = len(self.lti_a)
+        a = np.array(self.lti_a, dtype=float).reshape(n, n)
+        b = np.array(self.lti_b, dtype=float).reshape(n, m)
+        c = np.array(self.lti_c, dtype=float).reshape(1, n)
+        d = np.array(self.lti_d, dtype=float).reshape(1, m)
+        return a, b, c, d
+
+    @property
+    def n_inputs(self) -> int:
+        """Controller inputs: 1 (e), or 2 (e, w_abs) for a two-input kind "lti"."""
+        return len(self.lti_d[0]) if self.kind == "lti" else 1
+
+    @property
+    def n_states(self) -> int:
+        """Kind "lti": number of controller states n (0 for the other kinds)."""
+        return len(self.lti_a) if self.kind == "lti" else 0
+
+    @classmethod
+    def lti(
+        cls,
+        a: object,
+        b: object,
+        c: object,
+        d: object,
+        period_s: float,
+        name: str = "lti",
+    ) -> ControllerConfig:
+        """A discrete LTI controller (kind "lti", see the class docstring).
+
+        Parameters
+        ----------
+        a, b, c, d : array_like
+            Discrete matrices, shapes (n, n), (n, m), (1, n), (1, m); m = 1 input (e, m)
+            or 2 (e in m, w_abs in m/s); output the velocity command, m/s. A 1-D ``b``
+            is a column, a 1-D ``c`` or ``d`` a row.
+        period_s : float
+            Sample period of the matrices, s (an integer multiple of the integration step).
+        name : str
+            A label.
+        """
+        def rows(x: object, column: bool = False) -> tuple[tuple[float, ...], ...]:
+            try:
+                arr = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"lti controller {name!r}: matrix {x!r}; expected an array of numbers") from None
+            if arr.ndim == 0:
+                arr = arr.reshape(1, 1)
+            elif arr.ndim == 1:
+                arr = arr.reshape(-1, 1) if column else arr.reshape(1, -1)
+            if arr.ndim != 2:
+                raise InputError(f"lti controller {name!r}: a matrix has shape {arr.shape}; expected 2-D")
+            return tuple(tuple(float(v) for v in row) for row in arr)
+
+        return cls(
+            kind="lti", kp_m_s_per_m=0.0, ki_m_s_per_m_s=0.0, period_s=period_s,
+            lti_a=rows(a), lti_b=rows(b, column=True), lti_c=rows(c), lti_d=rows(d), name=name,
+        )
+
+    @classmethod
+    def from_statespace(cls, sys: object, name: str | None = None) -> ControllerConfig:
+        """Kind "lti" from a discrete python-control ``StateSpace`` (inputs e[, w_abs]; output m/s).
+
+        Its ``dt`` (a number > 0) is the controller period; ``prepare`` checks that it is
+        an integer multiple of the integration step. ``name`` defaults to the system's.
+        """
+        import control
+
+        if not isinstance(sys, control.StateSpace):
+            raise InputError(f"controller system = {type(sys).__name__}: expected a discrete python-control StateSpace")
+        dt = sys.dt
+        if dt is None or isinstance(dt, bool) or not (isinstance(dt, (int, float)) and dt > 0):
+            raise InputError(
+                f"controller system {sys.name}: dt = {dt!r}; expected a discrete system with its sample period in s"
+            )
+        if sys.noutputs != 1 or sys.ninputs not in (1, 2):
+            raise InputError(
+                f"controller system {sys.name}: {sys.ninputs} inputs, {sys.noutputs} outputs; expected inputs e "
+                "[, w_abs] and one output"
+            )
+        n = sys.nstates
+        a = np.asarray(sys.A, dtype=float).reshape(n, n)
+        b = np.asarray(sys.B, dtype=float).reshape(n, sys.ninputs)
+        return cls.lti(a, b, np.asarray(sys.C).reshape(1, n), np.asarray(sys.D).reshape(1, sys.ninputs),
+                       float(dt), name=str(sys.name) if name is None else name)
 
     @classmethod
     def p(cls, kp_m_s_per_m: float, dead_zone_m: float = 0.0, period_s: float | None = None) -> ControllerConfig:
@@ -131,7 +282,7 @@ class ControllerConfig:
             [
                 CONTROLLER_KINDS[self.kind],
                 self.kp_m_s_per_m,
-                self.ki_m_s_per_m_s if self.kind != "p" else 0.0,
+                self.ki_m_s_per_m_s if self.kind in ("pi", "pid") else 0.0,
                 self.kd_m_s_per_m_per_s if self.kind == "pid" else 0.0,
                 self.derivative_filter_s,
                 self.dead_zone_m,
@@ -140,6 +291,14 @@ class ControllerConfig:
             ],
             dtype=np.float64,
         )
+
+    def packed_lti(self) -> np.ndarray | None:
+        """Kind "lti": [n, m, A (n*n), B (n*m), C (n), D (m)] row-major for the kernel; else None."""
+        if self.kind != "lti":
+            return None
+        a, b, c, d = self.lti_matrices
+        head = [float(a.shape[0]), float(d.shape[1])]
+        return np.ascontiguousarray(np.concatenate([head, a.ravel(), b.ravel(), c.ravel(), d.ravel()]), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -227,16 +386,23 @@ class SensorConfig:
         Standard deviation of white measurement noise, m (drawn from the run's seed).
     lowpass_cutoff_hz : float or None
         Cut-off of a first-order low-pass on the samples (exact discretization), Hz.
+    velocity_noise_std_m_s : float
+        Standard deviation of white noise on the measured absolute vertical velocity of the
+        header tip, m/s (an IMU on the header; chosen: 0, off). Sampled with the height, at
+        ``period_s``, not filtered; its noise comes from the run's seed in a stream
+        independent of the height noise. Read only by two-input "lti" controllers.
     """
 
     period_s: float | None = None
     noise_std_m: float = 0.0
     lowpass_cutoff_hz: float | None = None
+    velocity_noise_std_m_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.period_s is not None:
             _check("sensor period_s", self.period_s, lo=0.0, lo_open=True)
         _check("noise_std_m", self.noise_std_m, lo=0.0)
+        _check("velocity_noise_std_m_s", self.velocity_noise_std_m_s, lo=0.0)
         if self.lowpass_cutoff_hz is not None:
             _check("lowpass_cutoff_hz", self.lowpass_cutoff_hz, lo=0.0, lo_open=True)
 

@@ -103,6 +103,7 @@ class Loop:
     sensor_a: float
     delay_steps: int
     initial_state: tuple[float, ...]
+    lti: np.ndarray | None = None
 
     # --- inputs -----------------------------------------------------------------------
     @cached_property
@@ -177,12 +178,37 @@ class Loop:
             w[:, j] = cols[name]
         return w
 
-    def _noise(self, seed: int | np.random.Generator | None) -> np.ndarray:
+    @property
+    def measures_velocity(self) -> bool:
+        """True if the controller reads the header tip's absolute vertical velocity (two-input lti)."""
+        return self.controller.n_inputs == 2
+
+    def _noise(self, seed: int | np.random.Generator | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Sensor noise of one run: height (m) and, for a loop that measures it, absolute tip
+        velocity (m/s; else None). Both come from ``seed``; the velocity noise from
+        a child stream (``Generator.spawn``), so the height noise is the same as without it."""
         n = self.n_sensor_samples
-        if self.sensor.noise_std_m == 0.0:
-            return np.zeros(n)
-        rng = np.random.default_rng(seed)
-        return self.sensor.noise_std_m * rng.standard_normal(n)
+        std_h = self.sensor.noise_std_m
+        std_w = self.sensor.velocity_noise_std_m_s if self.measures_velocity else 0.0
+        rng = np.random.default_rng(seed) if (std_h > 0.0 or std_w > 0.0) else None
+        height = std_h * rng.standard_normal(n) if std_h > 0.0 else np.zeros(n)
+        if not self.measures_velocity:
+            return height, None
+        velocity = std_w * rng.spawn(1)[0].standard_normal(n) if std_w > 0.0 else np.zeros(n)
+        return height, velocity
+
+    def feedforward_series(self, feedforward_m_s: np.ndarray | None) -> np.ndarray | None:
+        """The feedforward command as the kernel reads it: n_steps + 1 finite values (m/s), or None."""
+        if feedforward_m_s is None:
+            return None
+        ff = np.asarray(feedforward_m_s, dtype=float)
+        n = self.step.n_steps + 1
+        if ff.shape != (n,) or not np.all(np.isfinite(ff)):
+            raise InputError(
+                f"feedforward_m_s has shape {ff.shape} (or non-finite values); expected {n} finite samples "
+                "(one per step, m/s) or None"
+            )
+        return np.ascontiguousarray(ff)
 
     # --- runs -------------------------------------------------------------------------
     def run(
@@ -194,6 +220,7 @@ class Loop:
         initial_height_m: float | None = None,
         seed: int | np.random.Generator | None = 0,
         band_m: float = 0.05,
+        feedforward_m_s: np.ndarray | None = None,
     ) -> SimulationResult:
         """Simulate one run.
 
@@ -214,6 +241,13 @@ class Loop:
             Seed of the sensor noise (same seed, same result).
         band_m : float
             Half-width of the error band for ``share_outside_band``, m.
+        feedforward_m_s : array of n_steps + 1 floats, optional
+            Cylinder velocity command added to the controller output, m/s (a look-ahead
+            feedforward, positive raises the header): sample ``k`` (t = k dt) is read at
+            each controller sample and held until the next, added before the current
+            conversion, current limit, dead band, velocity limit and the delay T, so it
+            reaches the plant T later. The P dead zone silences only the feedback part;
+            PI/PID anti-windup sees the sum.
         """
         self._initial_height(initial_height_m)
         h_ref = self.reference_series(reference_m)
@@ -222,10 +256,12 @@ class Loop:
         n = self.step.n_steps
         out = np.empty((kernel.N_CHANNELS, n + 1))
         run = kernel.run_loop_nonlinear if self.nonlinear else kernel.run_loop
+        ff = self.feedforward_series(feedforward_m_s)
+        noise_h, noise_w = self._noise(seed)
         n_rec, div = run(
-            self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
+            self.dims, self.pp, self.ctrl, self.lti, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
             self.delay_steps, n, self.step.dt_s, h_ref, np.ascontiguousarray(ground.z_header_m),
-            self._ground_inputs(ground), self._noise(seed), h0, self.x0,
+            self._ground_inputs(ground), noise_h, noise_w, ff, h0, self.x0,
             self.step.divergence_bound_m, out,
         )
         return SimulationResult(
@@ -243,6 +279,7 @@ class Loop:
             ground_rear_m=ground.z_rear_m[:n_rec],
             theta_rad=out[kernel.CH_THETA, :n_rec] if self.nonlinear else None,
             heave_m=out[kernel.CH_HEAVE, :n_rec] if self.nonlinear else None,
+            w_abs_measured_m_s=out[kernel.CH_W_MEAS, :n_rec] if self.measures_velocity else None,
             diverged=bool(div),
             diverged_at_s=float(n_rec * self.step.dt_s) if div else None,
             dt_s=self.step.dt_s,
@@ -260,18 +297,23 @@ class Loop:
         initial_height_m: float | None = None,
         band_m: float = 0.05,
         chunk_runs: int = 64,
+        feedforwards: Sequence[np.ndarray | None] | None = None,
     ) -> BatchResult:
         """Many runs (one per terrain), in parallel threads; returns their metrics.
 
         ``seeds[i]`` seeds run i's sensor noise (default: i). ``initial_height_m`` as in
-        :meth:`run` (default: reference plus each run's ground at t = 0). Runs are done in
-        chunks of ``chunk_runs`` to bound memory.
+        :meth:`run` (default: reference plus each run's ground at t = 0). ``feedforwards[i]``
+        is run i's ``feedforward_m_s`` of :meth:`run` (None: none; default: none for all).
+        Runs are done in chunks of ``chunk_runs`` to bound memory.
         """
         self._initial_height(initial_height_m)
         n_runs = len(terrains)
         seeds = tuple(range(n_runs)) if seeds is None else tuple(seeds)
         if len(seeds) != n_runs:
             raise InputError(f"seeds has {len(seeds)} entries; expected one per terrain ({n_runs})")
+        if feedforwards is not None and len(feedforwards) != n_runs:
+            raise InputError(f"feedforwards has {len(feedforwards)} entries; expected one per terrain ({n_runs}) or None")
+        has_ff = feedforwards is not None and any(f is not None for f in feedforwards)
         h_ref = self.reference_series(reference_m)
         n = self.step.n_steps
         metrics = np.empty((n_runs, len(kernel.METRIC_NAMES)))
@@ -282,15 +324,24 @@ class Loop:
         g_h_buf = np.empty((chunk, n + 1))
         g_w_buf = np.empty((chunk, n + 1, n_w))
         noise_buf = np.empty((chunk, self.n_sensor_samples))
+        noise_w_buf = np.empty((chunk, self.n_sensor_samples)) if self.measures_velocity else None
+        ff_buf = np.empty((chunk, n + 1)) if has_ff else None
         h0_buf = np.empty(chunk)
         for lo in range(0, n_runs, chunk):
             hi = min(n_runs, lo + chunk)
             g_h, g_w, noise, h0s = g_h_buf[: hi - lo], g_w_buf[: hi - lo], noise_buf[: hi - lo], h0_buf[: hi - lo]
+            noise_w = None if noise_w_buf is None else noise_w_buf[: hi - lo]
+            ff = None if ff_buf is None else ff_buf[: hi - lo]
             for i in range(lo, hi):
                 ground = self.ground_series(terrains[i], travel)
                 g_h[i - lo] = ground.z_header_m
                 g_w[i - lo] = self._ground_inputs(ground)
-                noise[i - lo] = self._noise(seeds[i])
+                noise[i - lo], noise_w_i = self._noise(seeds[i])
+                if noise_w is not None:
+                    noise_w[i - lo] = noise_w_i
+                if ff is not None:
+                    f = feedforwards[i]
+                    ff[i - lo] = 0.0 if f is None else self.feedforward_series(f)
                 if self.nonlinear:
                     h0s[i - lo] = 0.0  # the kernel takes its datum from the plant's equilibrium
                 else:
@@ -299,8 +350,8 @@ class Loop:
                 # the kernel shares one datum per call; shift each run's ground instead
                 g_h -= (h0s - h0s[0])[:, None]
             m, d = kernel.run_batch(
-                self.dims, self.pp, self.ctrl, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
-                self.delay_steps, n, self.step.dt_s, h_ref, g_h, g_w, noise, float(h0s[0]), x0,
+                self.dims, self.pp, self.ctrl, self.lti, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
+                self.delay_steps, n, self.step.dt_s, h_ref, g_h, g_w, noise, noise_w, ff, float(h0s[0]), x0,
                 self.step.divergence_bound_m, band_m, kernel.numba_threads(),
             )
             metrics[lo:hi] = m
@@ -330,7 +381,8 @@ def prepare(
     ------
     InputError
         If the controller or sensor period or the delay is not an integer multiple of the
-        integration step, or the plant has direct feedthrough to the height.
+        integration step (for kind "lti": the period of its matrices), or the plant has
+        direct feedthrough to the height.
     """
     plant = as_plant(plant)
     actuator = actuator or ActuatorConfig()
@@ -360,6 +412,7 @@ def prepare(
         dims=dims,
         pp=pp,
         ctrl=controller.packed(),
+        lti=controller.packed_lti(),
         act=actuator.packed(),
         ctrl_every=ctrl_every,
         sensor_every=sensor_every,

@@ -2,7 +2,9 @@
 
 This is the time-domain loop of Fig. 2 with the hydraulics of Eqs. (21)-(23) (the delay of
 Eq. (23) exact, as a ring buffer, not a Pade approximation) and the controllers of
-Section III-A (P with a position dead zone) and Section IV (PI of Eqs. 30-31, PID).
+Section III-A (P with a position dead zone) and Section IV (PI of Eqs. 30-31, PID), or a
+discrete LTI controller (kind "lti": LQG, Smith predictor, skyhook on the header's
+absolute vertical velocity), plus an optional precomputed feedforward (look-ahead).
 
 Everything here works on flat float64 arrays so that it compiles with numba
 (``@njit(cache=True)``) and runs in batches (``prange``). The model (the packed plant and
@@ -12,20 +14,37 @@ arrays of each run, so runs are independent and deterministic.
 Layouts
 -------
 plant ``dims = [kind, n, n_w]``, ``pp`` see :func:`hhc.sim.plant.pack`.
-controller ``ctrl = [kind, kp, ki, kd, t_filter, dead_zone, anti_windup, t_track]``.
+controller ``ctrl = [kind, kp, ki, kd, t_filter, dead_zone, anti_windup, t_track]``; a
+discrete LTI controller (kind "lti") comes as ``lti = [n, m, A (n*n), B (n*m), C (n),
+D (m)]`` row-major, m = 1 (input e) or 2 (e, w_abs), else ``lti`` is None. Its state lives
+in an array of the run, allocated once before the loop.
+feedforward ``ff``: the velocity command added to the controller output (m/s), one value
+per step, read at controller samples, or None.
 actuator ``act = [k_hydr, current_limit, dead_band, velocity_limit]``.
 Recorded channels are the rows ``CH_*`` of ``out`` (shape (N_CHANNELS, n_steps + 1)).
+
+The optional inputs (``lti``, ``noise_w``, ``ff``) are None when absent: numba compiles
+one specialization per None-ness and prunes the branches of the absent ones, so the
+loops of the kinds p, pi, pid without feedforward are the code they were before these
+inputs existed (unused but compiled branches in the step loop cost 10 % there, measured).
 """
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
-from hhc.models.multibody import tip_height_scalar, velocity_rhs_scalar
+from hhc.models.kinematics import gamma_of_l_c
+from hhc.models.multibody import PARAM_NAMES, tip_height_scalar, velocity_rhs_scalar
 
-__all__ = ["run_loop", "run_loop_nonlinear", "run_any", "run_batch", "loop_metrics", "strike_indices", "N_CHANNELS", "METRIC_NAMES"]
+__all__ = [
+    "run_loop", "run_loop_nonlinear", "run_any", "run_batch", "loop_metrics", "strike_indices", "tip_rate_scalar",
+    "N_CHANNELS", "METRIC_NAMES",
+]
 
 CH_H = 0  # height above ground, m
 CH_H_REF = 1  # reference height above ground, m
@@ -37,7 +56,19 @@ CH_V = 6  # actual cylinder velocity, m/s
 CH_CURRENT = 7  # valve current command after the current limit, A
 CH_THETA = 8  # body pitch theta, rad (nonlinear plant only)
 CH_HEAVE = 9  # body heave v, m (nonlinear plant only)
-N_CHANNELS = 10
+CH_W_MEAS = 10  # measured absolute vertical velocity of the header tip, m/s (two-input lti only)
+N_CHANNELS = 11
+
+
+# parameter indices of the tip height (hhc.models.multibody.tip_height_scalar)
+_P_L_T1 = PARAM_NAMES.index("l_t1")
+_P_PHI_T1 = PARAM_NAMES.index("phi_t1")
+_P_L_H = PARAM_NAMES.index("l_h")
+_P_TIP = PARAM_NAMES.index("tip_offset")
+_P_GAMMA0 = PARAM_NAMES.index("gamma_0")
+_P_ZETA_H = PARAM_NAMES.index("zeta_h")
+_P_L_INS = PARAM_NAMES.index("l_ins")
+_P_L_F = PARAM_NAMES.index("l_f")
 
 #: Plant kind of :func:`run_loop_nonlinear` (the linear kinds are in :mod:`hhc.sim.plant`).
 PLANT_NONLINEAR_RK4 = 2
@@ -100,11 +131,26 @@ def _clip(v, lim):
 
 
 @njit(cache=True)
+def _valve_chain(u, k_hydr, i_lim, dead_band, v_lim):
+    """Command u (m/s) -> (v_cmd, current, i_raw): current limit, dead band, velocity limit."""
+    i_raw = u / k_hydr
+    current = _clip(i_raw, i_lim)
+    if abs(current) <= dead_band:
+        i_flow = 0.0
+    elif current > 0.0:
+        i_flow = current - dead_band
+    else:
+        i_flow = current + dead_band
+    return _clip(k_hydr * i_flow, v_lim), current, i_raw
+
+
+@njit(cache=True)
 def _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track,
-             k_hydr, i_lim, dead_band, v_lim, t_ctrl):
+             k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff):
     """One controller sample: error -> valve current -> velocity command (Eqs. 21-23).
 
     Scalars in, scalars out (no array arguments, so the call costs nothing per step).
+    ``ff`` (m/s, or None) is added to the controller output; anti-windup sees the sum.
     Returns ``(v_cmd, current, integral, d_term, meas_prev)``.
     """
     in_zone = abs(err) <= dead_zone
@@ -114,16 +160,8 @@ def _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, 
             meas_prev = meas
         d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
         meas_prev = meas
-    u = kp * e_c + integral + d_term
-    i_raw = u / k_hydr
-    current = _clip(i_raw, i_lim)
-    if abs(current) <= dead_band:
-        i_flow = 0.0
-    elif current > 0.0:
-        i_flow = current - dead_band
-    else:
-        i_flow = current + dead_band
-    v_cmd = _clip(k_hydr * i_flow, v_lim)
+    u = _plus(kp * e_c + integral + d_term, ff)
+    v_cmd, current, i_raw = _valve_chain(u, k_hydr, i_lim, dead_band, v_lim)
     if c_kind >= 1 and not in_zone:
         # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
         saturated = abs(i_raw) > i_lim or abs(k_hydr * current) > v_lim
@@ -139,10 +177,82 @@ def _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, 
 
 
 @njit(cache=True)
+def _lti_sample(lti, xc, xcn, err, w_meas):
+    """One sample of the discrete LTI controller: u = C x_c + D y, x_c <- A x_c + B y, y = (e[, w_abs]).
+
+    ``lti`` is the packed controller (module docstring); ``xcn`` is scratch. Returns u, m/s.
+    """
+    n = int(lti[0])
+    m = int(lti[1])
+    oa = 2
+    ob = oa + n * n
+    oc = ob + n * m
+    od = oc + n
+    u = lti[od] * err
+    if m == 2:
+        u += lti[od + 1] * w_meas
+    for j in range(n):
+        u += lti[oc + j] * xc[j]
+    for i in range(n):
+        s = lti[ob + i * m] * err
+        if m == 2:
+            s += lti[ob + i * m + 1] * w_meas
+        row = oa + i * n
+        for j in range(n):
+            s += lti[row + j] * xc[j]
+        xcn[i] = s
+    for i in range(n):
+        xc[i] = xcn[i] if abs(xcn[i]) > _TINY else 0.0
+    return u
+
+
+def _row(a, r):
+    """``a[r]``, or None for ``a`` None (compiled: see the overload below)."""
+    return None if a is None else a[r]
+
+
+@overload(_row)
+def _row_overload(a, r):
+    if isinstance(a, types.NoneType):
+        return lambda a, r: None
+    return lambda a, r: a[r]
+
+
+def _plus(u, v):
+    """``u + v``, or ``u`` for ``v`` None (compiled: see the overload below)."""
+    return u if v is None else u + v
+
+
+@overload(_plus)
+def _plus_overload(u, v):
+    if isinstance(v, types.NoneType):
+        return lambda u, v: u
+    return lambda u, v: u + v
+
+
+@njit(cache=True, error_model="numpy")
+def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
+    """d/dt of :func:`hhc.models.multibody.tip_height_scalar`, m/s, by the chain rule.
+
+    tip = H + v + l_t1 sin(theta - phi_t1) - l_h sin(a) - tip_offset cos(a) with
+    a = gamma_0 - gamma(l_c) - theta + zeta_h; theta' and v' from the momenta by
+    :func:`~hhc.models.multibody.velocity_rhs_scalar` (they do not depend on the ground).
+    """
+    _, thd, vd, _, _ = velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, 0.0, 0.0, 0.0, 0.0, p)
+    g, g1, _ = gamma_of_l_c(l_c, p[_P_L_INS], p[_P_L_F])
+    ang = p[_P_GAMMA0] - g - th + p[_P_ZETA_H]
+    ang_dot = -g1 * l_c_dot - thd
+    return vd + p[_P_L_T1] * math.cos(th - p[_P_PHI_T1]) * thd + (
+        -p[_P_L_H] * math.cos(ang) + p[_P_TIP] * math.sin(ang)
+    ) * ang_dot
+
+
+@njit(cache=True)
 def run_loop(
     dims,
     pp,
     ctrl,
+    lti,
     act,
     ctrl_every,
     sensor_every,
@@ -154,6 +264,8 @@ def run_loop(
     ground_h,
     ground_w,
     noise,
+    noise_w,
+    ff,
     initial_height_m,
     x0,
     bound_m,
@@ -164,6 +276,15 @@ def run_loop(
     ``x0`` is the initial state as a tuple: its length (the plant order) is then part of
     the argument type, so numba compiles one specialization per order with the state
     loops of known length (unrolled: about 1.5x faster), and caches it.
+    ``noise`` (height, m) and ``noise_w`` (absolute tip velocity, m/s; given only for a
+    two-input lti controller, else None: then w_abs is not measured) hold one value per
+    sensor sample; ``ff`` (m/s, or None) one per step, added to the controller output at
+    controller samples and held. ``lti`` is the packed lti controller or None.
+
+    The absolute tip velocity of a two-input lti controller is d/dt (C x) = C (A x + B u
+    + E w) of the continuous plant (through the valve, if any) at t = k dt, with the
+    input held over the step before (the left limit: u and the ground rate can jump at a
+    step; at k = 0 the plant is at rest, u = 0).
     Returns ``(n_recorded, diverged)``: with divergence, samples ``0 .. n_recorded - 1``
     are valid and the height deviation left +-``bound_m`` at ``t = n_recorded * dt``.
     """
@@ -185,6 +306,13 @@ def run_loop(
     c_v = pp[o : o + n]
     o += n
     d_v = pp[o + 1]
+    o += 2
+    # d/dt (C x) = C A x + C B u + C E w of the continuous plant (two-input lti only)
+    c_hd = pp[o : o + n]
+    o += n
+    d_hd = pp[o]
+    o += 1
+    e_hd = pp[o : o + nw]
 
     c_kind = int(ctrl[0])
     kp = ctrl[1]
@@ -224,6 +352,11 @@ def run_loop(
     v_cmd = 0.0
     current = 0.0
     first = True
+    if lti is not None:
+        xc = np.zeros(int(lti[0]))  # lti controller state
+        xcn = np.empty(int(lti[0]))
+    w_meas = 0.0
+    u_act = 0.0  # input held over the step before k (0 before the start)
 
     for k in range(n_steps + 1):
         h_abs = 0.0
@@ -241,13 +374,26 @@ def run_loop(
                 meas = m
             else:
                 meas = sensor_a * meas + (1.0 - sensor_a) * m
+            if noise_w is not None:
+                kw = k - 1 if k > 0 else 0
+                w_abs = d_hd * u_act
+                for j in range(n):
+                    w_abs += c_hd[j] * x[j]
+                for j in range(nw):
+                    w_abs += e_hd[j] * ground_w[kw, j]
+                w_meas = w_abs + noise_w[i_noise - 1]
 
         if ctrl_count == 0:
             ctrl_count = ctrl_every
-            v_cmd, current, integral, d_term, meas_prev = _command(
-                h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
-                dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
-            )
+            ff_k = _row(ff, k)
+            if lti is not None:
+                u_c = _plus(_lti_sample(lti, xc, xcn, h_ref[k] - meas, w_meas), ff_k)
+                v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
+            else:
+                v_cmd, current, integral, d_term, meas_prev = _command(
+                    h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
+                    dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k,
+                )
             first = False
 
         sensor_count -= 1
@@ -270,6 +416,8 @@ def run_loop(
         out[CH_V_CMD, k] = v_cmd
         out[CH_V, k] = v_act
         out[CH_CURRENT, k] = current
+        if noise_w is not None:
+            out[CH_W_MEAS, k] = w_meas
 
         if k < n_steps:
             for j in range(nw):
@@ -325,6 +473,7 @@ def run_loop_nonlinear(
     dims,
     pp,
     ctrl,
+    lti,
     act,
     ctrl_every,
     sensor_every,
@@ -336,6 +485,8 @@ def run_loop_nonlinear(
     ground_h,
     ground_w,
     noise,
+    noise_w,
+    ff,
     initial_height_m,
     x0,
     bound_m,
@@ -354,7 +505,10 @@ def run_loop_nonlinear(
     the run diverges when the tip leaves +-``bound_m`` around its start, or the cylinder
     leaves the open triangle of Eq. (1), where the geometry has no solution. Compiled with
     numpy's error model: a division by zero in a diverging run gives inf/NaN, which the
-    divergence check reports, instead of raising.
+    divergence check reports, instead of raising. The absolute tip velocity of a
+    two-input lti controller is :func:`tip_rate_scalar` at t = k dt: the chain rule on
+    the tip height with the state's rates, the cylinder velocity the valve state q (with
+    the valve) or the command held over the step before (without; 0 at k = 0).
     """
     valve = pp[0] != 0.0
     w = pp[1]
@@ -404,6 +558,11 @@ def run_loop_nonlinear(
     v_cmd = 0.0
     current = 0.0
     first = True
+    if lti is not None:
+        xc = np.zeros(int(lti[0]))  # lti controller state
+        xcn = np.empty(int(lti[0]))
+    w_meas = 0.0
+    u_act = 0.0  # command held over the step before k (0 before the start)
 
     for k in range(n_steps + 1):
         l_c = x[2]
@@ -420,13 +579,21 @@ def run_loop_nonlinear(
                 meas = m
             else:
                 meas = sensor_a * meas + (1.0 - sensor_a) * m
+            if noise_w is not None:
+                w_abs = tip_rate_scalar(l_c, x[3], x[4], x[5], x[6], x[0] if valve else u_act, p)
+                w_meas = w_abs + noise_w[i_noise - 1]
 
         if ctrl_count == 0:
             ctrl_count = ctrl_every
-            v_cmd, current, integral, d_term, meas_prev = _command(
-                h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
-                dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
-            )
+            ff_k = _row(ff, k)
+            if lti is not None:
+                u_c = _plus(_lti_sample(lti, xc, xcn, h_ref[k] - meas, w_meas), ff_k)
+                v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
+            else:
+                v_cmd, current, integral, d_term, meas_prev = _command(
+                    h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
+                    dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k,
+                )
             first = False
 
         sensor_count -= 1
@@ -447,6 +614,8 @@ def run_loop_nonlinear(
         out[CH_CURRENT, k] = current
         out[CH_THETA, k] = x[3]
         out[CH_HEAVE, k] = x[4]
+        if noise_w is not None:
+            out[CH_W_MEAS, k] = w_meas
 
         if k < n_steps:
             zf = ground_w[k, 0]
@@ -480,14 +649,15 @@ def run_loop_nonlinear(
 
 
 @njit(cache=True)
-def run_any(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref, ground_h,
-            ground_w, noise, initial_height_m, x0, bound_m, out):
+def run_any(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref, ground_h,
+            ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m, out):
     """:func:`run_loop_nonlinear` for kind ``PLANT_NONLINEAR_RK4``, else :func:`run_loop`."""
     if dims[0] == PLANT_NONLINEAR_RK4:
-        return run_loop_nonlinear(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps,
-                                  dt, h_ref, ground_h, ground_w, noise, initial_height_m, x0, bound_m, out)
-    return run_loop(dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref,
-                    ground_h, ground_w, noise, initial_height_m, x0, bound_m, out)
+        return run_loop_nonlinear(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps,
+                                  dt, h_ref, ground_h, ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m,
+                                  out)
+    return run_loop(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref,
+                    ground_h, ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m, out)
 
 
 @njit(cache=True)
@@ -563,6 +733,7 @@ def run_batch(
     dims,
     pp,
     ctrl,
+    lti,
     act,
     ctrl_every,
     sensor_every,
@@ -574,6 +745,8 @@ def run_batch(
     ground_h,
     ground_w,
     noise,
+    noise_w,
+    ff,
     initial_height_m,
     x0,
     bound_m,
@@ -583,7 +756,8 @@ def run_batch(
     """Many runs in parallel (``prange``, ``n_threads`` blocks); returns per-run metrics and divergence.
 
     ``ground_h`` (n_runs, n_steps + 1), ``ground_w`` (n_runs, n_steps + 1, n_w) and
-    ``noise`` (n_runs, n_samples) hold each run's inputs; the rest is shared.
+    ``noise`` (n_runs, n_samples), ``noise_w`` (n_runs, n_samples) or None and ``ff``
+    (n_runs, n_steps + 1) or None hold each run's inputs; the rest is shared.
     Returns ``(metrics (n_runs, len(METRIC_NAMES)), diverged_at_s (n_runs,), nan if not)``.
     """
     n_runs = ground_h.shape[0]
@@ -595,8 +769,8 @@ def run_batch(
         out = np.empty((N_CHANNELS, n_steps + 1))
         for r in range(blk * n_runs // n_blocks, (blk + 1) * n_runs // n_blocks):
             n_rec, div = run_any(
-                dims, pp, ctrl, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
-                h_ref, ground_h[r], ground_w[r], noise[r], initial_height_m, x0, bound_m, out,
+                dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
+                h_ref, ground_h[r], ground_w[r], noise[r], _row(noise_w, r), _row(ff, r), initial_height_m, x0, bound_m, out,
             )
             metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
             if div:

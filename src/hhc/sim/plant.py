@@ -259,9 +259,11 @@ def discretize(sys: ActuatedPlant, dt_s: float) -> tuple[np.ndarray, np.ndarray,
 def pack(sys: ActuatedPlant, kind: int, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Flat parameter arrays for the kernel: ``(dims, params)``.
 
-    ``dims = [kind, n, n_w]``; ``params`` is A (n*n), B (n), E (n*n_w), C_out (2n), D_out (2)
-    row-major, with A, B, E the discrete ZOH matrices for ``PLANT_LINEAR_ZOH`` and the
-    continuous ones for ``PLANT_LINEAR_RK4``.
+    ``dims = [kind, n, n_w]``; ``params`` is A (n*n), B (n), E (n*n_w), C_out (2n), D_out (2),
+    then C_h A (n), C_h B (1), C_h E (n_w) row-major, with A, B, E the discrete ZOH matrices
+    for ``PLANT_LINEAR_ZOH`` and the continuous ones for ``PLANT_LINEAR_RK4``; the last three
+    are always from the continuous matrices (C_h the height row of C_out): the time
+    derivative of the height, d/dt (C_h x) = C_h (A x + B u + E w), exact for D_h = 0.
     """
     if kind == PLANT_LINEAR_ZOH:
         a, b, e = discretize(sys, dt_s)
@@ -270,7 +272,11 @@ def pack(sys: ActuatedPlant, kind: int, dt_s: float) -> tuple[np.ndarray, np.nda
     else:
         raise InputError(f"plant kind = {kind!r}: expected {PLANT_LINEAR_ZOH} (linear ZOH) or {PLANT_LINEAR_RK4} (linear RK4)")
     dims = np.array([kind, sys.n_states, sys.n_ground], dtype=np.int64)
-    params = np.concatenate([a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel()])
+    c_h = sys.c_out[0]
+    rate = [c_h @ sys.a, c_h @ sys.b, c_h @ sys.e]
+    params = np.concatenate(
+        [a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel()] + [np.ravel(r) for r in rate]
+    )
     return dims, np.ascontiguousarray(params, dtype=np.float64)
 
 

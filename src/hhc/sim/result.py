@@ -66,8 +66,8 @@ _SERIES = (
     "ground_front_m",
     "ground_rear_m",
 )
-#: Series only the nonlinear plant has.
-_BODY_SERIES = ("theta_rad", "heave_m")
+#: Series only some runs have: the nonlinear plant's body, the IMU of a two-input lti controller.
+_OPTIONAL_SERIES = ("theta_rad", "heave_m", "w_abs_measured_m_s")
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +96,8 @@ class SimulationResult:
     plant : plant label.
     theta_rad : body pitch theta, rad (nonlinear plant only, else None).
     heave_m : body heave v, m (nonlinear plant only, else None).
+    w_abs_measured_m_s : measured absolute vertical velocity of the header tip (sampled,
+        noisy), what a two-input lti controller saw, m/s (else None).
     """
 
     t_s: np.ndarray
@@ -117,6 +119,7 @@ class SimulationResult:
     plant: str = ""
     theta_rad: np.ndarray | None = None
     heave_m: np.ndarray | None = None
+    w_abs_measured_m_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in self._series_names():
@@ -124,7 +127,7 @@ class SimulationResult:
             arr.setflags(write=False)
 
     def _series_names(self) -> tuple[str, ...]:
-        return _SERIES + tuple(name for name in _BODY_SERIES if getattr(self, name) is not None)
+        return _SERIES + tuple(name for name in _OPTIONAL_SERIES if getattr(self, name) is not None)
 
     def to_dataframe(self):
         """The series as a pandas DataFrame (one column per series, index-free)."""
