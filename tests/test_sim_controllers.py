@@ -14,6 +14,8 @@ import pytest
 
 from hhc import paper
 from hhc.controllers.lqg import lqg_delayed
+from hhc.controllers.pid import PID
+from hhc.controllers.smith import smith_predictor
 from hhc.errors import InputError
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
@@ -63,15 +65,21 @@ def lqg():
     return lqg_delayed(published_plant(), paper.DELAY_S, 0.01)
 
 
-def test_lqg_matches_the_discrete_closed_loop(lqg):
-    """LQG at 10 ms: engine (plant exact ZOH at 1 ms, delay 300 steps) vs the discrete loop.
+@pytest.mark.parametrize("design", ["lqg", "smith"])
+def test_statespace_controllers_match_the_discrete_closed_loop(lqg, design):
+    """LQG and Smith predictor (PI of Eq. 30) at 10 ms: the engine (plant exact ZOH at 1 ms,
+    delay 300 steps) vs the discrete loop of python-control.
 
     Between controller samples the command is held, so the plant discretized by ZOH at
     0.01 s with z^-30 for T = 0.3 s is the engine's plant at the sample instants; the
     height sensor samples every step, so the controller sees h(t_j) exactly.
     """
-    ctrl = ControllerConfig.from_statespace(lqg.controller)
-    assert ctrl.period_s == 0.01 and ctrl.n_states == lqg.controller.nstates and ctrl.name == "lqg"
+    if design == "lqg":
+        sys = lqg.controller
+    else:
+        sys = smith_predictor(published_plant(), PID(paper.EQ30_KP, paper.EQ30_KI), paper.DELAY_S, 0.01)
+    ctrl = ControllerConfig.from_statespace(sys)
+    assert ctrl.period_s == 0.01 and ctrl.n_states == sys.nstates and ctrl.name == design
     duration = 20.0
     res = prepare(published(), ctrl, DELAY, step=StepConfig(duration_s=duration)).run(reference_m=_step)
     assert not res.diverged
@@ -79,7 +87,7 @@ def test_lqg_matches_the_discrete_closed_loop(lqg):
     t = np.arange(round(duration / 0.01) + 1) * 0.01
     p_d = control.c2d(published().to_control(), 0.01, method="zoh")
     pipe = control.ss(control.tf([1.0], np.r_[1.0, np.zeros(30)], dt=0.01))
-    loop = control.feedback(control.series(lqg.controller, pipe, p_d), 1)
+    loop = control.feedback(control.series(sys, pipe, p_d), 1)
     h_ref = control.forced_response(loop, t, _step(t)).outputs
     h_sim = res.h_m[::10]
     np.testing.assert_allclose(res.t_s[::10], t, atol=1e-12)

@@ -272,11 +272,8 @@ def pack(sys: ActuatedPlant, kind: int, dt_s: float) -> tuple[np.ndarray, np.nda
     else:
         raise InputError(f"plant kind = {kind!r}: expected {PLANT_LINEAR_ZOH} (linear ZOH) or {PLANT_LINEAR_RK4} (linear RK4)")
     dims = np.array([kind, sys.n_states, sys.n_ground], dtype=np.int64)
-    c_h = sys.c_out[0]
-    rate = [c_h @ sys.a, c_h @ sys.b, c_h @ sys.e]
-    params = np.concatenate(
-        [a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel()] + [np.ravel(r) for r in rate]
-    )
+    rate = sys.c_out[0] @ np.hstack([sys.a, sys.b, sys.e])  # C_h A, C_h B, C_h E
+    params = np.concatenate([a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel(), rate])
     return dims, np.ascontiguousarray(params, dtype=np.float64)
 
 
