@@ -1,7 +1,9 @@
 """Closed-loop fixed-step simulation with an exact transport delay (Sections III-A, IV, V).
 
 Plants: Eq. (20), Eqs. (17)-(19) or any linear SISO system, and the nonlinear model of
-Eqs. (1)-(16) (:class:`NonlinearPlant`).
+Eqs. (1)-(16) (:class:`NonlinearPlant`). Controllers: P with dead zone, PI/PID, and
+discrete LTI controllers (:meth:`ControllerConfig.from_statespace`), plus a feedforward
+command (``Loop.run(feedforward_m_s=...)``).
 """
 
 from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig

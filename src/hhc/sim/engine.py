@@ -22,6 +22,14 @@ The nonlinear plant (:class:`~hhc.sim.plant.NonlinearPlant`, Eqs. 1-16) is simul
 absolute coordinates: it starts at the static equilibrium of its set point, the ground
 under the front and rear tires drives the body (``Travel(header_only=False)``), and the
 height above ground is the header tip height minus z_h(t).
+
+Controllers: P/PI/PID of Section III-A and Eqs. (30)-(31), or any discrete LTI controller
+(``ControllerConfig.from_statespace``: LQG, Smith predictor) from the error e = h_ref -
+h_measured and optionally the measured absolute vertical velocity of the header tip
+w_abs (an IMU; for skyhook damping): on a linear plant w_abs = d/dt (C x) = C (A x + B u +
+E w), exact; on the nonlinear plant the chain rule on the tip height (Eqs. 1-9) with the
+state's rates. Both are taken at the sample instant with the input of the step before.
+A precomputed feedforward command (look-ahead, m/s) adds to the controller's output.
 """
 
 from __future__ import annotations
