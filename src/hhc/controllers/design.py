@@ -57,8 +57,8 @@ class Design:
     pid: PID | None = None
     statespace: control.StateSpace | None = None
     preview: TerrainSensor | TerrainMap | None = None
-    inverse: InverseKind = "kinematic"
-    filter_s: float = 0.05
+    inverse: InverseKind = "full"
+    filter_s: float = 0.1
 
     @property
     def period_s(self) -> float | None:

@@ -36,7 +36,15 @@ from scipy.ndimage import median_filter
 
 from hhc.terrain.profiles import Terrain
 
-__all__ = ["TerrainSensor", "TerrainMap", "preview_targets", "feedforward_command", "feedforward_lead_s", "InverseKind"]
+__all__ = [
+    "TerrainSensor",
+    "TerrainMap",
+    "preview_targets",
+    "body_motion_prediction",
+    "feedforward_command",
+    "feedforward_lead_s",
+    "InverseKind",
+]
 
 InverseKind = Literal["kinematic", "full"]
 
@@ -141,13 +149,11 @@ class TerrainMap:
 
     def position_error_m(self, t_s: np.ndarray, speed_m_s: float, rng: np.random.Generator) -> np.ndarray:
         """GNSS along-track error plus the latency lag at each time, m."""
-        dt = np.diff(t_s, prepend=t_s[0])
-        a = np.exp(-dt / self.gnss_correlation_s)
-        e = np.empty(t_s.size)
-        e[0] = self.gnss_error_std_m * rng.standard_normal()
+        dt = float(t_s[1] - t_s[0]) if t_s.size > 1 else 1.0  # a uniform time grid
+        a = math.exp(-dt / self.gnss_correlation_s)
         w = rng.standard_normal(t_s.size)
-        for k in range(1, t_s.size):
-            e[k] = a[k] * e[k - 1] + self.gnss_error_std_m * math.sqrt(1.0 - a[k] ** 2) * w[k]
+        w[0] /= math.sqrt(1.0 - a * a)  # start in the stationary distribution
+        e = signal.lfilter([self.gnss_error_std_m * math.sqrt(1.0 - a * a)], [1.0, -a], w)
         return e - speed_m_s * self.latency_s
 
 
@@ -158,15 +164,17 @@ def preview_targets(
     x_header_m: np.ndarray,
     speed_m_s: float,
     horizon_s: float,
+    offset_m: float = 0.0,
 ) -> np.ndarray:
-    """Estimated ground elevation under the header tip ``horizon_s`` ahead of each time.
+    """Estimated ground elevation ``horizon_s`` ahead of each time, under the header tip
+    (``offset_m`` = 0) or a point ``offset_m`` ahead of it (negative: the tires behind).
 
     Only what the source has delivered by time t is used: a sensor whose spot is nearer
     than ``speed * horizon_s`` can only hold its newest reading (the preview falls short).
     """
     t_s = np.asarray(t_s, dtype=float)
     x_header_m = np.asarray(x_header_m, dtype=float)
-    query = x_header_m + speed_m_s * horizon_s
+    query = x_header_m + speed_m_s * horizon_s + offset_m
     if isinstance(source, TerrainSensor):
         t_read, x_read, z_read = source.readings(terrain, t_s, x_header_m)
         est = np.interp(query, x_read, z_read)
@@ -180,6 +188,26 @@ def preview_targets(
     centres, cells = source.grid(terrain, float(query.min()) - 5.0, float(query.max()) + 5.0, rng)
     believed = query + source.position_error_m(t_s, speed_m_s, rng)
     return np.interp(believed, centres, cells)
+
+
+def body_motion_prediction(
+    tire_model: control.StateSpace,
+    z_front_m: np.ndarray,
+    z_rear_m: np.ndarray,
+    dt_s: float,
+) -> np.ndarray:
+    """Header height change (m) the tires will cause, from the previewed ground under them.
+
+    ``tire_model`` maps (z_f, z_f_dot, z_r, z_r_dot) to the header height, cylinder held:
+    the linearization of the nonlinear model (Eqs. 1-16) with the tire ground inputs. The
+    ground under the tires passed under the header (and the preview) seconds earlier, so
+    the prediction uses measured ground only. Rates are differences of the samples.
+    """
+    zf, zr = np.asarray(z_front_m, dtype=float), np.asarray(z_rear_m, dtype=float)
+    u = np.vstack([zf - zf[0], np.gradient(zf, dt_s), zr - zr[0], np.gradient(zr, dt_s)])
+    sysd = control.c2d(control.ss(tire_model), dt_s, method="zoh")
+    t = np.arange(zf.size) * dt_s
+    return np.asarray(control.forced_response(sysd, t, u).outputs).reshape(-1)
 
 
 def feedforward_lead_s(inverse: InverseKind, filter_s: float) -> float:

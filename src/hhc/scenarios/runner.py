@@ -9,6 +9,7 @@ them beside the linear closed-loop frequency response T(j omega) with the delay 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ from hhc.controllers.design import Design, design_controller
 from hhc.controllers.lookahead import (
     TerrainMap,
     TerrainSensor,
+    body_motion_prediction,
     feedforward_command,
     feedforward_lead_s,
     preview_targets,
@@ -61,6 +63,11 @@ class CaseBuild:
     terrain: tr.Terrain | None
     travel: tr.Travel
     design: Design | None = None
+    #: The plant model and delay the design was made for (the nominal machine in a
+    #: robustness study, where the simulated plant is perturbed but the controller is not).
+    design_tf: control.TransferFunction | None = None
+    design_delay_s: float = 0.0
+    design_machine: MachineParams | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,8 +211,19 @@ def _terrain(spec: Any) -> tr.Terrain | None:
     raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
 
 
-def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild:
-    """Turn a validated case into engine objects; every check runs before any simulation."""
+def _design_basis(basis: Scenario, source: str) -> tuple[control.TransferFunction, float, MachineParams]:
+    params = machine_from_mapping(basis.machine, source=f"{source}: [machine]")
+    delay = params.delay_s if basis.actuator.delay_s is None else basis.actuator.delay_s
+    return _plant(basis.plant.kind, params, basis.reference.height_m)[1], delay, params
+
+
+def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis: Scenario | None = None) -> CaseBuild:
+    """Turn a validated case into engine objects; every check runs before any simulation.
+
+    A named controller design is made for ``design_basis`` (default: the case itself): its
+    plant model and delay. A robustness study passes the nominal case, so the controller
+    stays the nominal one while the simulated machine is perturbed.
+    """
     params = machine_from_mapping(spec.machine, source=f"{source}: [machine]")
     a = spec.actuator
     actuator = ActuatorConfig.from_machine(
@@ -219,12 +237,17 @@ def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild
     c = spec.controller
     plant, tf = _plant(spec.plant.kind, params, spec.reference.height_m)
     design = None
+    design_tf, design_delay, design_machine = tf, actuator.delay_s, params
     if c.design is not None:
+        if design_basis is not None:
+            design_tf, design_delay, design_machine = _design_basis(design_basis, source)
         try:
-            design = design_controller(c.design, tf, actuator.delay_s, c.period_s or DEFAULT_DESIGN_PERIOD_S,
+            design = design_controller(c.design, design_tf, design_delay, c.period_s or DEFAULT_DESIGN_PERIOD_S,
                                        preview=_preview(c.design, c.preview, spec.sensor.seed))
         except (ValueError, RuntimeError) as err:
             raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
+        if design.preview is not None:
+            design = dataclasses.replace(design, inverse=c.preview.inverse, filter_s=c.preview.filter_s)
         controller = _design_config(design, c)
     else:
         controller = ControllerConfig(
@@ -240,7 +263,7 @@ def build_case(name: str, spec: Scenario, source: str = "scenario") -> CaseBuild
     travel = tr.Travel.from_machine(params, t.speed_m_s, header_lead_m=t.header_lead_m,
                                     header_only=t.header_only, start_m=t.start_m)
     build = CaseBuild(name, spec, params, plant, tf, controller, actuator, sensor, step,
-                      _terrain(spec.terrain), travel, design)
+                      _terrain(spec.terrain), travel, design, design_tf, design_delay, design_machine)
     prepare(build.plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
     if spec.experiment == "sine-sweep" and spec.sweep is None:
         raise InputError(f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)")
@@ -280,9 +303,23 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
         return None
     t = np.arange(build.step.n_steps + 1) * build.step.dt_s
     x_h = build.travel.positions_m(t)[0]
-    horizon = build.actuator.delay_s + feedforward_lead_s(design.inverse, design.filter_s)
-    target = preview_targets(design.preview, build.terrain, t, x_h, build.travel.speed_m_s, horizon)
-    return feedforward_command(target, build.step.dt_s, build.plant_tf, design.inverse, design.filter_s)
+    # the controller knows its design model and delay, not the true (possibly perturbed) ones
+    horizon = build.design_delay_s + feedforward_lead_s(design.inverse, design.filter_s)
+    v = build.travel.speed_m_s
+    target = preview_targets(design.preview, build.terrain, t, x_h, v, horizon)
+    if build.spec.plant.kind == "nonlinear" and not build.travel.header_only:
+        # the same ground reaches the tires later: subtract the header motion the body's
+        # pitch and heave will cause, predicted from the previewed ground under the tires
+        from hhc.analysis.linearize import linearize
+
+        tires = linearize(build.spec.reference.height_m, build.design_machine).ss[
+            "h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]]
+        lead = build.travel.header_lead_m
+        z_f = preview_targets(design.preview, build.terrain, t, x_h, v, horizon, offset_m=-lead)
+        z_r = preview_targets(design.preview, build.terrain, t, x_h, v, horizon,
+                              offset_m=-lead - build.travel.wheelbase_m)
+        target = target - body_motion_prediction(tires, z_f, z_r, build.step.dt_s)
+    return feedforward_command(target, build.step.dt_s, build.design_tf, design.inverse, design.filter_s)
 
 
 def _reference(spec: Scenario):
@@ -359,11 +396,12 @@ def run_scenario(
     progress: Progress | None = None,
     overrides: dict[str, Any] | None = None,
     only: str | None = None,
+    design_basis: Scenario | None = None,
 ) -> ScenarioResult:
     """Build every case first (so bad input fails before any run), then run them in order.
 
     ``overrides`` are dotted keys applied on top of every case (``hhc simulate --set``);
-    ``only`` names the one case to run.
+    ``only`` names the one case to run; ``design_basis`` see :func:`build_case`.
     """
     specs = scenario.case_specs(source, overrides)
     if only is not None:
@@ -371,7 +409,7 @@ def run_scenario(
         if only not in names:
             raise InputError(f"{source}: case {only!r} not found; expected one of {names}")
         specs = [(name, spec) for name, spec in specs if name == only]
-    builds = [build_case(name, spec, source) for name, spec in specs]
+    builds = [build_case(name, spec, source, design_basis) for name, spec in specs]
     results = []
     for b in builds:
         if b.spec.experiment == "sine-sweep":

@@ -77,8 +77,8 @@ class PreviewSpec(_Spec):
     gnss_error_std_m: NonNegFloat = 0.05
     gnss_correlation_s: PositiveFloat = 10.0
     latency_s: NonNegFloat = 0.05
-    inverse: Literal["kinematic", "full"] = "kinematic"
-    filter_s: PositiveFloat = 0.05
+    inverse: Literal["kinematic", "full"] = "full"
+    filter_s: PositiveFloat = 0.1
 
 
 DesignName = Literal["pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"]

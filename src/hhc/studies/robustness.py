@@ -97,7 +97,11 @@ def robustness_study(
     seed: int = 0,
     case: str | None = None,
 ) -> RobustnessResult:
-    """Run one case (default the last) nominally and on ``n`` seeded perturbations."""
+    """Run one case (default the last) nominally and on ``n`` seeded perturbations.
+
+    A named controller design is made once for the nominal case and kept for every
+    perturbed run: the perturbations are what the controller does not know.
+    """
     overrides = dict(overrides or {})
     specs = dict(scenario.case_specs(source, overrides))
     last = case or list(specs)[-1]
@@ -109,5 +113,7 @@ def robustness_study(
     machine = machine_from_mapping(base.machine, source=f"{source}: [machine]")
     nominal = run_scenario(scenario, source, overrides=overrides, only=last).cases[0].summary()
     samples = perturbation_samples(n, seed, machine, base.dt_s)
-    runs = [run_scenario(scenario, source, overrides={**overrides, **s}, only=last).cases[0].summary() for s in samples]
+    # the controller is designed once, for the nominal machine; only the plant is perturbed
+    runs = [run_scenario(scenario, source, overrides={**overrides, **s}, only=last, design_basis=base).cases[0].summary()
+            for s in samples]
     return RobustnessResult(nominal, runs, samples)
