@@ -400,8 +400,8 @@ def compare(
         _print_json(data["controllers"])
         return
     table = Table(title=f"{spec.name} v{spec.version}, {result.case}: budget {result.budget.describe()}",
-                  box=box.SIMPLE_HEAD)
-    heads = ["controller", "BW (Hz)", "Ms", "DM (s)", "RMS (cm)", "max (cm)", "strikes", "worst RMS (cm)", "v max (m/s)"]
+                  box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    heads = ["controller", "BW Hz", "Ms", "DM s", "RMS cm", "max cm", "hits", "worst cm", "vmax m/s"]
     for h in heads:
         table.add_column(h, justify="left" if h == "controller" else "right", no_wrap=h == "controller")
 
@@ -415,9 +415,10 @@ def compare(
         rms = "DIVERGED" if c["diverged"] else cm(c["rms_error_m"])
         worst = cm(c["worst_rms_error_m"]) if c["worst_rms_error_m"] is not None or not c["unstable_share"] else \
             f"{100 * c['unstable_share']:.0f} % unstable"
-        table.add_row(c["name"], num(c["bandwidth_hz"], ".3f"), num(c["ms"], ".2f"), num(c["delay_margin_s"], ".3f"),
+        table.add_row(c["name"], num(c["bandwidth_hz"], ".3f"), num(c["ms"], ".2f"), num(c["delay_margin_s"], ".2f"),
                       rms, cm(c["max_error_m"]), str(c["strikes"]), worst, num(c["max_speed_m_s"], ".2f"))
     console.print(table)
-    console.print("BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; worst RMS over "
-                  f"{robust_runs} seeded perturbations; v max: highest ground speed within the budget")
+    console.print("BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; hits: ground strikes; "
+                  f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "
+                  "speed within the budget")
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
