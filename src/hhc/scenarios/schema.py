@@ -229,6 +229,16 @@ class Scenario(_Spec):
     sweep: SweepSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
+    def case_spec(
+        self, source: str = "scenario", overrides: dict[str, Any] | None = None, case: str | None = None
+    ) -> tuple[str, Scenario]:
+        """(name, scenario) of one case, by name (default: the last case)."""
+        specs = dict(self.case_specs(source, overrides))
+        name = case or list(specs)[-1]
+        if name not in specs:
+            raise InputError(f"{source}: case {name!r} not found; expected one of {list(specs)}")
+        return name, specs[name]
+
     def case_specs(
         self, source: str = "scenario", overrides: dict[str, Any] | None = None
     ) -> list[tuple[str, Scenario]]:

@@ -102,10 +102,7 @@ def compare_controllers(
         raise InputError(f"{source}: compare needs a time experiment, not {scenario.experiment!r}")
     budget = budget or Budget(band_m=scenario.band_m)
     overrides = dict(overrides or {})
-    names = [n for n, _ in scenario.case_specs(source, overrides)]
-    case = case or names[-1]
-    if case not in names:
-        raise InputError(f"{source}: case {case!r} not found; expected one of {names}")
+    case, _ = scenario.case_spec(source, overrides, case)
     # every design is built (and so checked) before anything runs
     plans = []
     for name in controllers:

@@ -112,11 +112,7 @@ def max_ground_speed(
     """
     budget = budget or Budget()
     overrides = dict(overrides or {})
-    specs = dict(scenario.case_specs(source, overrides))
-    last = case or list(specs)[-1]
-    if last not in specs:
-        raise InputError(f"{source}: case {last!r} not found; expected one of {list(specs)}")
-    base = specs[last]
+    last, base = scenario.case_spec(source, overrides, case)
     if base.experiment != "time":
         raise InputError(f"{source}: max ground speed needs a time experiment, not {base.experiment!r}")
     distance = base.duration_s * base.travel.speed_m_s

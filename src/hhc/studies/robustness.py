@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from hhc.errors import InputError
 from hhc.params.machine import MachineParams
 from hhc.scenarios.runner import run_scenario
 from hhc.scenarios.schema import Scenario
@@ -103,11 +102,7 @@ def robustness_study(
     perturbed run: the perturbations are what the controller does not know.
     """
     overrides = dict(overrides or {})
-    specs = dict(scenario.case_specs(source, overrides))
-    last = case or list(specs)[-1]
-    if last not in specs:
-        raise InputError(f"{source}: case {last!r} not found; expected one of {list(specs)}")
-    base = specs[last]
+    last, base = scenario.case_spec(source, overrides, case)
     from hhc.params.io import machine_from_mapping
 
     machine = machine_from_mapping(base.machine, source=f"{source}: [machine]")
