@@ -1,7 +1,6 @@
 """Fig. 10: the root locus under P control cannot move poles far from the zeros."""
 
 import numpy as np
-import pytest
 
 from hhc.analysis.root_locus import root_locus
 from hhc.models import published_plant

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+import math
+
+__all__ = ["InputError", "check_number"]
 
 
 class InputError(ValueError):
@@ -13,3 +15,17 @@ class InputError(ValueError):
 
     def __init__(self, message: str) -> None:
         super().__init__(" ".join(message.split()))
+
+
+def check_number(
+    name: str, value: object, *, low: float | None = None, strict: bool = False, allow_inf: bool = False
+) -> None:
+    """Refuse ``value`` unless it is a real number (not NaN; finite unless ``allow_inf``)
+    above ``low`` (``strict``: > low, else >= low), with a one-line :class:`InputError`."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+    ok = ok and (allow_inf or math.isfinite(value))
+    if ok and low is not None:
+        ok = value > low if strict else value >= low
+    if not ok:
+        bound = f" {'>' if strict else '>='} {low:g}" if low is not None else ""
+        raise InputError(f"{name} = {value!r}: expected a {'' if allow_inf else 'finite '}number{bound}")

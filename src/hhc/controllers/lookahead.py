@@ -34,6 +34,7 @@ import numpy as np
 from scipy import signal
 from scipy.ndimage import median_filter
 
+from hhc.errors import check_number
 from hhc.terrain.profiles import Terrain
 
 __all__ = [
@@ -47,12 +48,6 @@ __all__ = [
 ]
 
 InverseKind = Literal["kinematic", "full"]
-
-
-def _check(name: str, value: float, low: float = 0.0, strict: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and math.isfinite(value) and (value > low if strict else value >= low)
-    if not ok:
-        raise ValueError(f"{name} = {value!r}: expected a finite number {'>' if strict else '>='} {low:g}")
 
 
 @dataclass(frozen=True)
@@ -79,10 +74,10 @@ class TerrainSensor:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _check("lead_m", self.lead_m)
-        _check("sample_rate_hz", self.sample_rate_hz, strict=True)
-        _check("noise_std_m", self.noise_std_m)
-        _check("outlier_height_m", self.outlier_height_m)
+        check_number("lead_m", self.lead_m, low=0.0)
+        check_number("sample_rate_hz", self.sample_rate_hz, low=0.0, strict=True)
+        check_number("noise_std_m", self.noise_std_m, low=0.0)
+        check_number("outlier_height_m", self.outlier_height_m, low=0.0)
         if not 0.0 <= self.outlier_rate <= 1.0:
             raise ValueError(f"outlier_rate = {self.outlier_rate!r}: expected a share between 0 and 1")
         if self.median_window < 1 or self.median_window % 2 == 0:
@@ -129,13 +124,13 @@ class TerrainMap:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _check("resolution_m", self.resolution_m, strict=True)
-        _check("noise_std_m", self.noise_std_m)
+        check_number("resolution_m", self.resolution_m, low=0.0, strict=True)
+        check_number("noise_std_m", self.noise_std_m, low=0.0)
         if not math.isfinite(self.bias_m):
             raise ValueError(f"bias_m = {self.bias_m!r}: expected a finite number")
-        _check("gnss_error_std_m", self.gnss_error_std_m)
-        _check("gnss_correlation_s", self.gnss_correlation_s, strict=True)
-        _check("latency_s", self.latency_s)
+        check_number("gnss_error_std_m", self.gnss_error_std_m, low=0.0)
+        check_number("gnss_correlation_s", self.gnss_correlation_s, low=0.0, strict=True)
+        check_number("latency_s", self.latency_s, low=0.0)
 
     def grid(self, terrain: Terrain, x_min_m: float, x_max_m: float, rng: np.random.Generator):
         """(cell centres m, stored elevations m) covering [x_min, x_max]."""
@@ -234,7 +229,7 @@ def feedforward_command(
     - ``"full"``: P(s)^-1 / (tau s + 1)^2 (P is minimum phase, so the inverse is stable; its
       poles are the plant's lightly damped zeros, so model errors ring).
     """
-    _check("filter_s", filter_s, strict=True)
+    check_number("filter_s", filter_s, low=0.0, strict=True)
     num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
     lag = np.array([filter_s, 1.0])

@@ -101,7 +101,6 @@ def lqg_delayed(
     ad_w = np.array([[-lam, 1.0], [0.0, -lam]])
     a_c = np.block([[a, np.zeros((n, 2))], [np.zeros((2, n)), ad_w]])
     b_c = np.vstack([b, np.zeros((2, 1))])
-    g_c = np.vstack([np.zeros((n, 1)), [[0.0], [1.0]]])
     ad, bd = _zoh(a_c, b_c, period_s)
     # process noise of the terrain slope, discretised to first order
     qw = np.zeros((n + 2, n + 2))

@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from hhc.errors import InputError
+from hhc.errors import InputError, check_number
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -39,17 +39,6 @@ __all__ = [
 
 CONTROLLER_KINDS = {"p": 0, "pi": 1, "pid": 2, "lti": 3}
 ANTI_WINDUP_KINDS = {"none": 0, "clamping": 1, "back-calculation": 2}
-
-
-def _check(name: str, value: float, *, lo: float | None = None, lo_open: bool = False, allow_inf: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
-    ok = ok and (allow_inf or math.isfinite(value))
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if not ok:
-        rel = ">" if lo_open else ">="
-        bound = f" {rel} {lo:g}" if lo is not None else ""
-        raise InputError(f"{name} = {value!r}: expected a {'' if allow_inf else 'finite '}number{bound}")
 
 
 def integer_ratio(name: str, period_s: float, dt_s: float) -> int:
@@ -131,14 +120,14 @@ class ControllerConfig:
             raise InputError(f"controller kind = {self.kind!r}: expected one of {sorted(CONTROLLER_KINDS)}")
         if self.anti_windup not in ANTI_WINDUP_KINDS:
             raise InputError(f"anti_windup = {self.anti_windup!r}: expected one of {sorted(ANTI_WINDUP_KINDS)}")
-        _check("kp_m_s_per_m", self.kp_m_s_per_m)
-        _check("ki_m_s_per_m_s", self.ki_m_s_per_m_s)
-        _check("kd_m_s_per_m_per_s", self.kd_m_s_per_m_per_s)
-        _check("derivative_filter_s", self.derivative_filter_s, lo=0.0)
-        _check("dead_zone_m", self.dead_zone_m, lo=0.0)
-        _check("tracking_time_s", self.tracking_time_s, lo=0.0, lo_open=True)
+        check_number("kp_m_s_per_m", self.kp_m_s_per_m)
+        check_number("ki_m_s_per_m_s", self.ki_m_s_per_m_s)
+        check_number("kd_m_s_per_m_per_s", self.kd_m_s_per_m_per_s)
+        check_number("derivative_filter_s", self.derivative_filter_s, low=0.0)
+        check_number("dead_zone_m", self.dead_zone_m, low=0.0)
+        check_number("tracking_time_s", self.tracking_time_s, low=0.0, strict=True)
         if self.period_s is not None:
-            _check("controller period_s", self.period_s, lo=0.0, lo_open=True)
+            check_number("controller period_s", self.period_s, low=0.0, strict=True)
         if self.kind == "lti":
             self._check_lti()
         elif self.lti_a or self.lti_b or self.lti_c or self.lti_d:
@@ -342,13 +331,13 @@ class ActuatorConfig:
     dead_band_a: float = 0.0
 
     def __post_init__(self) -> None:
-        _check("k_hydr_m_s_A", self.k_hydr_m_s_A, lo=0.0, lo_open=True)
-        _check("delay_s", self.delay_s, lo=0.0)
-        _check("valve_bandwidth_hz", self.valve_bandwidth_hz, lo=0.0, lo_open=True)
-        _check("valve_damping", self.valve_damping, lo=0.0, lo_open=True)
-        _check("current_limit_a", self.current_limit_a, lo=0.0, lo_open=True, allow_inf=True)
-        _check("velocity_limit_m_s", self.velocity_limit_m_s, lo=0.0, lo_open=True, allow_inf=True)
-        _check("dead_band_a", self.dead_band_a, lo=0.0)
+        check_number("k_hydr_m_s_A", self.k_hydr_m_s_A, low=0.0, strict=True)
+        check_number("delay_s", self.delay_s, low=0.0)
+        check_number("valve_bandwidth_hz", self.valve_bandwidth_hz, low=0.0, strict=True)
+        check_number("valve_damping", self.valve_damping, low=0.0, strict=True)
+        check_number("current_limit_a", self.current_limit_a, low=0.0, strict=True, allow_inf=True)
+        check_number("velocity_limit_m_s", self.velocity_limit_m_s, low=0.0, strict=True, allow_inf=True)
+        check_number("dead_band_a", self.dead_band_a, low=0.0)
 
     @classmethod
     def from_machine(cls, params: MachineParams, **overrides: object) -> ActuatorConfig:
@@ -400,11 +389,11 @@ class SensorConfig:
 
     def __post_init__(self) -> None:
         if self.period_s is not None:
-            _check("sensor period_s", self.period_s, lo=0.0, lo_open=True)
-        _check("noise_std_m", self.noise_std_m, lo=0.0)
-        _check("velocity_noise_std_m_s", self.velocity_noise_std_m_s, lo=0.0)
+            check_number("sensor period_s", self.period_s, low=0.0, strict=True)
+        check_number("noise_std_m", self.noise_std_m, low=0.0)
+        check_number("velocity_noise_std_m_s", self.velocity_noise_std_m_s, low=0.0)
         if self.lowpass_cutoff_hz is not None:
-            _check("lowpass_cutoff_hz", self.lowpass_cutoff_hz, lo=0.0, lo_open=True)
+            check_number("lowpass_cutoff_hz", self.lowpass_cutoff_hz, low=0.0, strict=True)
 
     def filter_coefficient(self, period_s: float) -> float:
         """a in y_k = a y_{k-1} + (1 - a) m_k; 0 without filter."""
@@ -435,9 +424,9 @@ class StepConfig:
     plant_kind: int = 0
 
     def __post_init__(self) -> None:
-        _check("duration_s", self.duration_s, lo=0.0, lo_open=True)
-        _check("dt_s", self.dt_s, lo=0.0, lo_open=True)
-        _check("divergence_bound_m", self.divergence_bound_m, lo=0.0, lo_open=True)
+        check_number("duration_s", self.duration_s, low=0.0, strict=True)
+        check_number("dt_s", self.dt_s, low=0.0, strict=True)
+        check_number("divergence_bound_m", self.divergence_bound_m, low=0.0, strict=True)
         if self.duration_s / self.dt_s > 5e8:
             raise InputError(f"duration_s / dt_s = {self.duration_s / self.dt_s:.3g}: expected at most 5e8 steps")
 

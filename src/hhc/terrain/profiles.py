@@ -14,12 +14,11 @@ t = 0) are well defined.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from hhc.errors import InputError
+from hhc.errors import InputError, check_number
 
 __all__ = [
     "Terrain",
@@ -31,17 +30,6 @@ __all__ = [
     "TrapezoidBlocks",
     "SampledTerrain",
 ]
-
-
-def _finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and positive:
-        ok = value > 0
-    if ok and nonneg:
-        ok = value >= 0
-    if not ok:
-        what = "a finite number > 0" if positive else ("a finite number >= 0" if nonneg else "a finite number")
-        raise InputError(f"{name} = {value!r}: expected {what}")
 
 
 class Terrain:
@@ -62,7 +50,7 @@ class Flat(Terrain):
     level_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("level_m", self.level_m)
+        check_number("level_m", self.level_m)
 
     def elevation_m(self, x_m):
         return np.full(np.shape(x_m), float(self.level_m))
@@ -76,8 +64,8 @@ class Step(Terrain):
     at_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("height_m", self.height_m)
-        _finite("at_m", self.at_m)
+        check_number("height_m", self.height_m)
+        check_number("at_m", self.at_m)
 
     def elevation_m(self, x_m):
         x = np.asarray(x_m, dtype=float)
@@ -93,9 +81,9 @@ class Ramp(Terrain):
     start_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("height_m", self.height_m)
-        _finite("length_m", self.length_m, positive=True)
-        _finite("start_m", self.start_m)
+        check_number("height_m", self.height_m)
+        check_number("length_m", self.length_m, low=0.0, strict=True)
+        check_number("start_m", self.start_m)
 
     def elevation_m(self, x_m):
         x = np.asarray(x_m, dtype=float)
@@ -111,9 +99,9 @@ class Sine(Terrain):
     start_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("amplitude_m", self.amplitude_m)
-        _finite("wavelength_m", self.wavelength_m, positive=True)
-        _finite("start_m", self.start_m)
+        check_number("amplitude_m", self.amplitude_m)
+        check_number("wavelength_m", self.wavelength_m, low=0.0, strict=True)
+        check_number("start_m", self.start_m)
 
     def elevation_m(self, x_m):
         x = np.asarray(x_m, dtype=float) - self.start_m
@@ -135,11 +123,11 @@ class SweptSine(Terrain):
     start_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("amplitude_m", self.amplitude_m)
-        _finite("start_cycles_m", self.start_cycles_m, positive=True)
-        _finite("end_cycles_m", self.end_cycles_m, positive=True)
-        _finite("length_m", self.length_m, positive=True)
-        _finite("start_m", self.start_m)
+        check_number("amplitude_m", self.amplitude_m)
+        check_number("start_cycles_m", self.start_cycles_m, low=0.0, strict=True)
+        check_number("end_cycles_m", self.end_cycles_m, low=0.0, strict=True)
+        check_number("length_m", self.length_m, low=0.0, strict=True)
+        check_number("start_m", self.start_m)
 
     def elevation_m(self, x_m):
         s = np.asarray(x_m, dtype=float) - self.start_m
@@ -176,11 +164,11 @@ class TrapezoidBlocks(Terrain):
     start_m: float = 5.0
 
     def __post_init__(self) -> None:
-        _finite("height_m", self.height_m)
-        _finite("ramp_length_m", self.ramp_length_m, positive=True)
-        _finite("top_length_m", self.top_length_m, nonneg=True)
-        _finite("spacing_m", self.spacing_m, positive=True)
-        _finite("start_m", self.start_m)
+        check_number("height_m", self.height_m)
+        check_number("ramp_length_m", self.ramp_length_m, low=0.0, strict=True)
+        check_number("top_length_m", self.top_length_m, low=0.0)
+        check_number("spacing_m", self.spacing_m, low=0.0, strict=True)
+        check_number("start_m", self.start_m)
         if not isinstance(self.count, int) or isinstance(self.count, bool) or self.count < 1:
             raise InputError(f"count = {self.count!r}: expected an integer >= 1")
         if self.spacing_m < self.block_length_m:
