@@ -305,6 +305,10 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
     x_h = build.travel.positions_m(t)[0]
     # the controller knows its design model and delay, not the true (possibly perturbed) ones
     horizon = build.design_delay_s + feedforward_lead_s(design.inverse, design.filter_s)
+    if build.actuator.valve:
+        # the valve of Eq. (22) lags by its group delay 2 zeta / omega_v at low frequency
+        m = build.design_machine
+        horizon += 2.0 * m.valve_damping / m.valve_omega_rad_s
     v = build.travel.speed_m_s
     target = preview_targets(design.preview, build.terrain, t, x_h, v, horizon)
     if build.spec.plant.kind == "nonlinear" and not build.travel.header_only:
