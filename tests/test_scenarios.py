@@ -220,3 +220,13 @@ def test_overrides_apply_to_scenarios_without_cases():
     res = run_scenario(spec, src, overrides={"duration_s": 2.0, "travel.speed_m_s": 1.0})
     assert res.cases[0].result.t_s[-1] == pytest.approx(2.0)
     assert res.cases[0].build.travel.speed_m_s == 1.0
+
+
+def test_simulation_result_plot(tmp_path):
+    spec, src = load_scenario("paper-step")
+    r = run_scenario(spec, src).cases[0].result
+    fig = r.plot("step")
+    axes = fig.get_axes()
+    assert len(axes) == 3 and axes[-1].get_xlabel() == "time (s)"
+    assert all(a.get_ylabel() for a in axes)  # every axis names its quantity and unit
+    fig.savefig(tmp_path / "run.png")

@@ -8,24 +8,24 @@ from matplotlib.figure import Figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.scenarios.runner import CaseResult, ScenarioResult
+    from hhc.sim.result import SimulationResult
 
-__all__ = ["plot_time_cases", "plot_step", "plot_sweep", "scenario_figure"]
+__all__ = ["plot_runs", "plot_time_cases", "plot_step", "plot_sweep", "scenario_figure"]
 
 
-def plot_time_cases(cases: list[CaseResult], fig: Figure | None = None, title: str = "") -> Figure:
-    """Fig. 15 style: the target (ground + set point) and each case's header tip height
+def plot_runs(runs: list[tuple[str, SimulationResult]], fig: Figure | None = None, title: str = "") -> Figure:
+    """Fig. 15 style: the target (ground + set point) and each run's header tip height
     against time, the height error below, and the cylinder velocity at the bottom."""
     fig = fig or Figure(figsize=(10, 8))
     ax_h, ax_e, ax_v = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.3, 1]})
-    first = cases[0].result
+    first = runs[0][1]
     ax_h.plot(first.t_s, first.ground_m, color="0.45", lw=1.2, label="ground under the header tip")
     ax_h.plot(first.t_s, first.ground_m + first.h_ref_m, color="k", lw=1.0, ls="--", label="target: ground + set point")
-    for i, case in enumerate(cases):
-        r = case.result
-        label = case.name + (f" (diverged at {r.diverged_at_s:.2f} s)" if r.diverged else "")
+    for i, (name, r) in enumerate(runs):
+        label = name + (f" (diverged at {r.diverged_at_s:.2f} s)" if r.diverged else "")
         ax_h.plot(r.t_s, r.ground_m + r.h_m, color=f"C{i}", lw=1.4, label=label)
         ax_e.plot(r.t_s, r.error_m * 100.0, color=f"C{i}", lw=1.1,
-                  label=f"{case.name}: RMS {100 * r.metrics.rms_error_m:.1f} cm")
+                  label=f"{name}: RMS {100 * r.metrics.rms_error_m:.1f} cm")
         ax_v.plot(r.t_s, r.l_c_dot_m_s * 1000.0, color=f"C{i}", lw=1.0)
     band = first.band_m * 100.0
     ax_e.axhspan(-band, band, color="0.9", zorder=0, label=f"+-{band:g} cm band")
@@ -40,6 +40,11 @@ def plot_time_cases(cases: list[CaseResult], fig: Figure | None = None, title: s
     ax_h.set_title(title or "Header tracking (Fig. 15)")
     fig.tight_layout()
     return fig
+
+
+def plot_time_cases(cases: list[CaseResult], fig: Figure | None = None, title: str = "") -> Figure:
+    """:func:`plot_runs` for the cases of a scenario."""
+    return plot_runs([(c.name, c.result) for c in cases], fig, title)
 
 
 def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> Figure:

@@ -129,6 +129,13 @@ class SimulationResult:
     def _series_names(self) -> tuple[str, ...]:
         return _SERIES + tuple(name for name in _OPTIONAL_SERIES if getattr(self, name) is not None)
 
+    def plot(self, label: str = "run", fig=None):
+        """Target, header height, error and cylinder velocity against time
+        (:func:`hhc.plotting.simulation.plot_runs`); returns the figure."""
+        from hhc.plotting.simulation import plot_runs
+
+        return plot_runs([(label, self)], fig)
+
     def to_dataframe(self):
         """The series as a pandas DataFrame (one column per series, index-free)."""
         import pandas as pd
