@@ -1,0 +1,83 @@
+"""The ``hhc sweep`` command (issue 6): parse -> :mod:`hhc.sweeps` -> print/write.
+
+Registered on the typer app by :func:`register` (``hhc.cli.app`` calls it).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+__all__ = ["register", "sweep"]
+
+#: Rows shown in the terminal table; the files hold them all.
+_SHOWN_ROWS = 60
+
+
+def sweep(
+    file: Annotated[str, typer.Argument(help="A sweep TOML file, or a shipped sweep (delay-v1).")],
+    out: Annotated[Path, typer.Option("--out", help="Directory for DIR/<name>.csv (resumable), .parquet and the figure.", file_okay=False)] = Path("hhc-out/sweep"),
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run the points on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Local worker processes (ignored with --scheduler).")] = 2,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")] = False,
+) -> None:
+    """What-if sweep: limits and simulated errors over a grid or seeded random sample of scenario keys."""
+    from hhc.cli.app import _progress
+    from hhc.plotting.sweep import write_sweep_figure
+    from hhc.sweeps import load_sweep, plan_sweep, run_sweep
+
+    spec, source = load_sweep(file)
+    plan = plan_sweep(spec, source)  # every point is validated before anything is written
+    console = Console()
+    with _progress(not json_out and console.is_terminal) as progress:
+        task = progress.add_task(f"sweep {spec.name}", total=len(plan.points))
+        run = run_sweep(plan, out, workers=workers, scheduler=scheduler,
+                        progress=lambda done, of: progress.update(task, completed=done, total=of))
+    figures = write_sweep_figure(run, out)
+    data = run.to_dict()
+    data["figures"] = [str(p) for p in figures]
+    if json_out:
+        typer.echo(json.dumps(data, indent=2, allow_nan=False))
+        return
+    console.print(_table(data))
+    console.print(f"{data['ran']} points run, {data['skipped']} already in {data['csv']}; "
+                  f"table {data['parquet']}; figure {figures[0]}")
+
+
+def _table(data: dict[str, Any]) -> Table:
+    table = Table(title=f"{data['name']}: {data['scenario']}, {data['case']}"
+                  + (f", {data['controller']}" if data["controller"] else ""), box=box.SIMPLE_HEAD,
+                  pad_edge=False, collapse_padding=True)
+    heads = ["pt", *(p.rsplit(".", 1)[-1] for p in data["parameters"]), "BW Hz", "BW3 Hz", "Ms", "DM s",
+             "RMS cm", "max cm", "out %", "hits", "status"]
+    for h in heads:
+        table.add_column(h, justify="right", no_wrap=True)
+
+    def num(x: Any, fmt: str, scale: float = 1.0) -> str:
+        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(scale * x, fmt)
+
+    for r in data["rows"][:_SHOWN_ROWS]:
+        status = (f"DIVERGED at {num(r['diverged_at_s'], '.2f')} s" if r["diverged"]
+                  else "ok" if r["stable"] else "unstable loop")
+        table.add_row(str(r["point"]), *(str(r[p]) for p in data["parameters"]),
+                      num(r["bandwidth_hz"], ".3f"), num(r["bandwidth_3db_hz"], ".3f"), num(r["ms"], ".2f"),
+                      num(r["delay_margin_s"], ".3f"), num(r["rms_error_m"], ".2f", 100),
+                      num(r["max_error_m"], ".2f", 100), num(r["share_outside_band"], ".1f", 100),
+                      str(r["strikes"]), status)
+    if len(data["rows"]) > _SHOWN_ROWS:
+        table.caption = f"BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB; DM: delay margin; out: share outside the band; first {_SHOWN_ROWS} of {len(data['rows'])} points; all are in the CSV and Parquet files"
+    else:
+        table.caption = "BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; out: share outside the band"
+    return table
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``sweep`` command to ``app``."""
+    app.command("sweep")(sweep)

@@ -1,0 +1,329 @@
+"""Running a what-if sweep (issue 6): every point's limits and simulation metrics, resumably.
+
+Each point is the sweep's scenario case with the point's keys set on top (the ``--set``
+mechanism, so a swept key wins over the case's own). Per point:
+
+- **limits** of the feedback loop on the case's linear plant with the exact delay: for a
+  named design :meth:`hhc.controllers.design.Design.figures`, for gains
+  :func:`hhc.analysis.limits.analyze_loop` (``stable``, ``bandwidth_hz`` at |S| = 0 dB,
+  ``bandwidth_3db_hz`` at |S| = -3 dB, ``ms``, ``delay_margin_s``);
+- **simulation** of the case (:func:`hhc.scenarios.run_scenario`): ``rms_error_m``,
+  ``max_error_m``, ``share_outside_band``, ``strikes``, ``diverged``, ``diverged_at_s``,
+  ``peak_cylinder_velocity_m_s``.
+
+Rows go to ``DIR/<name>.csv`` as each point finishes, one ``write`` and ``flush`` per row,
+so a killed sweep leaves whole rows only (an incomplete last line is dropped on resume).
+A restart skips the finished point indices; the final table is always read back from the
+CSV and sorted by point index, so a resumed sweep, an uninterrupted one and one run on a
+Dask cluster give the same table (every noise source is seeded by the scenario). The
+table is also written as ``DIR/<name>.parquet``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from hhc.errors import InputError
+from hhc.params.io import machine_from_mapping
+from hhc.scenarios import load_scenario
+from hhc.scenarios.runner import CaseBuild, build_case, run_scenario
+from hhc.scenarios.schema import Scenario
+from hhc.sweeps.schema import SweepSpec
+
+__all__ = ["LIMIT_METRICS", "RUN_METRICS", "SweepPlan", "SweepRun", "plan_sweep", "evaluate_point", "run_sweep",
+           "read_table"]
+
+#: Columns of the loop analysis, in table order.
+LIMIT_METRICS = ("stable", "bandwidth_hz", "bandwidth_3db_hz", "ms", "delay_margin_s")
+#: Columns of the simulated run (keys of :meth:`hhc.scenarios.runner.CaseResult.summary`).
+RUN_METRICS = ("rms_error_m", "max_error_m", "share_outside_band", "strikes", "diverged", "diverged_at_s",
+               "peak_cylinder_velocity_m_s")
+
+#: Called with (points finished, points in the sweep) after every point.
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class SweepPlan:
+    """A validated sweep: the scenario, the case and every point's swept keys."""
+
+    spec: SweepSpec
+    source: str
+    scenario: Scenario
+    scenario_source: str
+    case: str
+    points: tuple[dict[str, Any], ...]
+
+    @property
+    def fixed_overrides(self) -> dict[str, Any]:
+        """Keys every point sets besides the swept ones (the sweep's controller design)."""
+        return {} if self.spec.controller is None else {"controller.design": self.spec.controller}
+
+    def overrides(self, index: int) -> dict[str, Any]:
+        """All keys point ``index`` sets on top of the case."""
+        return {**self.fixed_overrides, **self.points[index]}
+
+    @property
+    def columns(self) -> list[str]:
+        """The table's columns: point index, swept keys, limits, run metrics."""
+        return ["point", *self.spec.paths, *LIMIT_METRICS, *RUN_METRICS]
+
+
+def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
+    """Resolve the scenario and case and validate every point before anything runs.
+
+    Each parameter is first checked alone on the scenario (an unknown key path fails here
+    with the scenario's own message), then every point's keys on the case, machine keys
+    included. Raises :class:`InputError`.
+    """
+    scenario, scenario_source = load_scenario(spec.scenario)
+    if scenario.experiment != "time":
+        raise InputError(f"{source}: scenario = {spec.scenario!r} is a {scenario.experiment!r} experiment; "
+                         "expected a time experiment (the sweep reads the run's error metrics)")
+    points = spec.points()
+    fixed = {} if spec.controller is None else {"controller.design": spec.controller}
+    for i, p in enumerate(spec.parameters):
+        first = points[0][p.path]
+        try:
+            checked, label = load_scenario(spec.scenario, {p.path: first})
+            machine_from_mapping(checked.machine, source=f"{label}: [machine]")
+        except InputError as err:
+            raise InputError(f"{source}: key 'parameters.{i}.path' = {p.path!r}: {err}") from None
+    case, _ = scenario.case_spec(scenario_source, fixed, spec.case)
+    for index, point in enumerate(points):
+        try:
+            _, case_spec = scenario.case_spec(scenario_source, {**fixed, **point}, case)
+            machine_from_mapping(case_spec.machine, source=f"{scenario_source}: [machine]")
+        except InputError as err:
+            raise InputError(f"{source}: point {index} {point}: {err}") from None
+    return SweepPlan(spec, source, scenario, scenario_source, case, tuple(points))
+
+
+def _finite_or_nan(x: Any) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def loop_limits(build: CaseBuild) -> dict[str, Any]:
+    """Stability, bandwidths (Hz), Ms and delay margin (s) of the case's feedback loop on
+    its linear plant with the exact delay."""
+    if build.design is not None:
+        f = build.design.figures(build.plant_tf, build.actuator.delay_s)
+        values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
+    else:
+        from hhc.analysis.limits import analyze_loop
+        from hhc.controllers.pid import PID
+        from hhc.models.hydraulics import velocity_command_path
+
+        c = build.controller
+        # the same reading of the engine's controller as hhc.scenarios.runner.linear_loop
+        pid = PID(c.kp_m_s_per_m, c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
+                  c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
+                  c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0)
+        act = velocity_command_path(build.machine, "valve" if build.actuator.valve else "delay",
+                                    delay_s=build.actuator.delay_s)
+        r = analyze_loop(build.plant_tf, pid, act, build.name)
+        values = (r.stable, r.bandwidth_hz, r.bandwidth_3db_hz, r.ms, r.delay_margin_s)
+    stable, *rest = values
+    return dict(zip(LIMIT_METRICS, (bool(stable), *(_finite_or_nan(v) for v in rest))))
+
+
+def evaluate_point(scenario: Scenario, source: str, case: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    """Limits and simulation metrics of one point (a pure function of its arguments, so
+    it runs the same in this process, a worker process or on a Dask worker)."""
+    _, case_spec = scenario.case_spec(source, overrides, case)
+    limits = loop_limits(build_case(case, case_spec, source))
+    summary = run_scenario(scenario, source, overrides=overrides, only=case).cases[0].summary()
+    return {**limits, **{k: summary[k] for k in RUN_METRICS}}
+
+
+def _point_task(scenario: Scenario, source: str, case: str, index: int, overrides: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+    return index, evaluate_point(scenario, source, case, overrides)
+
+
+def _cell(value: Any) -> Any:
+    """How a value is written: None empty, floats by repr (round trip, 'inf', 'nan')."""
+    if value is None or isinstance(value, (bool, str, int)):
+        return value
+    if isinstance(value, float):
+        return repr(value)
+    return repr(float(value))
+
+
+def _line(values: list[Any]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_cell(v) for v in values])
+    return buf.getvalue()
+
+
+def _row(plan: SweepPlan, index: int, metrics: dict[str, Any]) -> list[Any]:
+    point = plan.points[index]
+    return [index, *(point[p] for p in plan.spec.paths), *(metrics[k] for k in (*LIMIT_METRICS, *RUN_METRICS))]
+
+
+def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
+    """Point indices already in the CSV; drops an incomplete last line and refuses a
+    file written by another sweep (other columns, or other values at an index)."""
+    if not csv_path.exists():
+        return set()
+    raw = csv_path.read_bytes()
+    whole = raw[: raw.rfind(b"\n") + 1]
+    if len(whole) != len(raw):  # a kill during the last write: drop the partial row
+        with open(csv_path, "r+b") as fh:
+            fh.truncate(len(whole))
+    lines = whole.decode("utf-8").splitlines()
+    header = _line(plan.columns).rstrip("\n")
+    if not lines:
+        return set()
+    if lines[0] != header:
+        raise InputError(f"{plan.source}: {csv_path} has the columns {lines[0]!r}, not this sweep's {header!r}; "
+                         "expected the table of the same sweep (remove it or choose another --out)")
+    done: set[int] = set()
+    n_params = len(plan.spec.paths)
+    for number, cells in enumerate(csv.reader(lines[1:]), start=2):
+        index = int(cells[0]) if cells and cells[0].isdigit() else -1
+        if len(cells) != len(plan.columns) or not 0 <= index < len(plan.points):
+            raise InputError(f"{plan.source}: {csv_path} line {number} is not a row of this sweep; "
+                             "expected the table of the same sweep (remove it or choose another --out)")
+        expected = _line(_row(plan, index, dict.fromkeys((*LIMIT_METRICS, *RUN_METRICS))))
+        if next(csv.reader([expected]))[1 : 1 + n_params] != cells[1 : 1 + n_params]:
+            raise InputError(f"{plan.source}: {csv_path} line {number}: point {index} has other parameter values "
+                             f"than this sweep's {plan.points[index]}; expected the table of the same sweep")
+        done.add(index)
+    return done
+
+
+def read_table(csv_path: str | Path) -> pd.DataFrame:
+    """The sweep table from its CSV: one row per point index, sorted, floats exact."""
+    # pandas 3 parses floats exactly by default and deprecates the option pandas 2 needs
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    df = pd.read_csv(csv_path, **exact)
+    return df.drop_duplicates("point").sort_values("point", kind="stable").reset_index(drop=True)
+
+
+@dataclass(frozen=True, eq=False)
+class SweepRun:
+    """The outcome of :func:`run_sweep`: the table and where it was written."""
+
+    plan: SweepPlan
+    table: pd.DataFrame
+    csv_path: Path
+    parquet_path: Path | None
+    ran: int
+    skipped: int
+
+    @property
+    def complete(self) -> bool:
+        return len(self.table) == len(self.plan.points)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the table's rows with NaN and inf as ``None``."""
+        rows = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+                for r in self.table.astype(object).to_dict("records")]
+        return {"name": self.plan.spec.name, "scenario": self.plan.scenario.name, "case": self.plan.case,
+                "controller": self.plan.spec.controller, "mode": self.plan.spec.mode,
+                "parameters": self.plan.spec.paths, "n_points": len(self.plan.points), "ran": self.ran,
+                "skipped": self.skipped, "complete": self.complete, "csv": str(self.csv_path),
+                "parquet": None if self.parquet_path is None else str(self.parquet_path), "rows": rows}
+
+
+def _results_local(plan: SweepPlan, todo: list[int], workers: int) -> Iterator[tuple[int, dict[str, Any]]]:
+    args = (plan.scenario, plan.scenario_source, plan.case)
+    if workers == 1:
+        for i in todo:
+            yield _point_task(*args, i, plan.overrides(i))
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(_point_task, *args, i, plan.overrides(i)) for i in todo}
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                for fut in done:
+                    yield fut.result()
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+def _results_dask(plan: SweepPlan, todo: list[int], address: str) -> Iterator[tuple[int, dict[str, Any]]]:
+    from dask.distributed import Client, as_completed
+
+    args = (plan.scenario, plan.scenario_source, plan.case)
+    with Client(address) as client:
+        futures = [client.submit(_point_task, *args, i, plan.overrides(i), pure=False) for i in todo]
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+
+
+def run_sweep(
+    plan: SweepPlan,
+    out_dir: str | Path,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+    max_points: int | None = None,
+) -> SweepRun:
+    """Run the points not yet in ``out_dir/<name>.csv`` and write the table.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+        From :func:`plan_sweep`.
+    out_dir : path
+        Directory of ``<name>.csv`` (appended row by row), ``<name>.parquet``.
+    workers : int
+        Local worker processes (1: in this process). Ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://HOST:PORT``) to run the points on.
+    progress : callable, optional
+        ``progress(finished, total)`` after each point.
+    max_points : int, optional
+        Run at most this many new points, then stop (the sweep is resumed by a later call);
+        the Parquet table is written only when the sweep is complete.
+
+    Returns
+    -------
+    SweepRun
+    """
+    if workers < 1:
+        raise InputError(f"--workers = {workers}: expected a whole number >= 1")
+    if max_points is not None and max_points < 0:
+        raise InputError(f"max_points = {max_points}: expected a whole number >= 0")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / f"{plan.spec.name}.csv"
+    done = _finished(plan, csv_path)
+    todo = [i for i in range(len(plan.points)) if i not in done]
+    if max_points is not None:
+        todo = todo[:max_points]
+    total = len(plan.points)
+    with open(csv_path, "a", encoding="utf-8", newline="") as fh:
+        if fh.tell() == 0:
+            fh.write(_line(plan.columns))
+            fh.flush()
+        if progress:
+            progress(len(done), total)
+        if todo:
+            results = _results_dask(plan, todo, scheduler) if scheduler else _results_local(plan, todo, workers)
+            for n, (index, metrics) in enumerate(results, start=1):
+                fh.write(_line(_row(plan, index, metrics)))  # one write per row: a kill leaves whole rows
+                fh.flush()
+                if progress:
+                    progress(len(done) + n, total)
+    table = read_table(csv_path)
+    parquet_path = None
+    if len(table) == total:
+        parquet_path = out / f"{plan.spec.name}.parquet"
+        table.to_parquet(parquet_path, index=False)
+    return SweepRun(plan, table, csv_path, parquet_path, len(todo), len(done))
