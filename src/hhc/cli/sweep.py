@@ -55,7 +55,7 @@ def _table(data: dict[str, Any]) -> Table:
     table = Table(title=f"{data['name']}: {data['scenario']}, {data['case']}"
                   + (f", {data['controller']}" if data["controller"] else ""), box=box.SIMPLE_HEAD,
                   pad_edge=False, collapse_padding=True)
-    heads = ["pt", *(p.rsplit(".", 1)[-1] for p in data["parameters"]), "BW Hz", "BW3 Hz", "Ms", "DM s",
+    heads = ["pt", *(p.rsplit(".", 1)[-1].split("_")[0] for p in data["parameters"]), "BW Hz", "BW3 Hz", "Ms", "DM s",
              "RMS cm", "max cm", "out %", "hits", "status"]
     for h in heads:
         table.add_column(h, justify="right", no_wrap=True)
@@ -64,17 +64,18 @@ def _table(data: dict[str, Any]) -> Table:
         return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(scale * x, fmt)
 
     for r in data["rows"][:_SHOWN_ROWS]:
-        status = (f"DIVERGED at {num(r['diverged_at_s'], '.2f')} s" if r["diverged"]
-                  else "ok" if r["stable"] else "unstable loop")
-        table.add_row(str(r["point"]), *(str(r[p]) for p in data["parameters"]),
+        status = ("DIVERGED" if r["diverged"]
+                  else "ok" if r["stable"] else "unstable")
+        table.add_row(str(r["point"]), *(format(r[p], ".6g") if isinstance(r[p], float) else str(r[p]) for p in data["parameters"]),
                       num(r["bandwidth_hz"], ".3f"), num(r["bandwidth_3db_hz"], ".3f"), num(r["ms"], ".2f"),
-                      num(r["delay_margin_s"], ".3f"), num(r["rms_error_m"], ".2f", 100),
+                      num(r["delay_margin_s"], ".2f"), num(r["rms_error_m"], ".2f", 100),
                       num(r["max_error_m"], ".2f", 100), num(r["share_outside_band"], ".1f", 100),
                       str(r["strikes"]), status)
+    caption = ("DIVERGED: the run diverged (diverged_at_s in the files); BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; "
+               f"out: share outside the band; {', '.join(data['parameters'])} in SI units")
     if len(data["rows"]) > _SHOWN_ROWS:
-        table.caption = f"BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB; DM: delay margin; out: share outside the band; first {_SHOWN_ROWS} of {len(data['rows'])} points; all are in the CSV and Parquet files"
-    else:
-        table.caption = "BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; out: share outside the band"
+        caption += f"; first {_SHOWN_ROWS} of {len(data['rows'])} points shown, all are in the CSV and Parquet files"
+    table.caption = caption
     return table
 
 

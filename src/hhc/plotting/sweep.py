@@ -28,13 +28,22 @@ _UNITS = (("_kg_m2", "kg m²"), ("_N_s_m", "N s/m"), ("_N_m", "N/m"), ("_m_s_per
           ("_kg", "kg"), ("_rad", "rad"), ("_a", "A"), ("_s", "s"), ("_m", "m"))
 
 
+def _unit(path: str) -> str | None:
+    name = path.rsplit(".", 1)[-1]
+    return next((unit for suffix, unit in _UNITS if name.endswith(suffix)), None)
+
+
 def axis_label(path: str) -> str:
     """``"actuator.delay_s"`` -> ``"actuator.delay_s (s)"``: the key and its unit."""
-    name = path.rsplit(".", 1)[-1]
-    for suffix, unit in _UNITS:
-        if name.endswith(suffix):
-            return f"{path} ({unit})"
-    return path
+    unit = _unit(path)
+    return path if unit is None else f"{path} ({unit})"
+
+
+def _value_tag(path: str, value: object) -> str:
+    """``", controller.ki_m_s_per_m_s = 0.2 (m/s)/(m s)"``: one curve's legend suffix."""
+    shown = format(value, "g") if isinstance(value, float) else str(value)
+    unit = _unit(path) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    return f", {path} = {shown}" + ("" if unit is None else f" {unit}")
 
 
 def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
@@ -62,7 +71,7 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
             groups = [(v, held[held[paths[1]] == v]) for v in run.plan.spec.axis_values(1)]
         for i, (value, g) in enumerate(groups):
             g = g.sort_values(x_key, kind="stable")
-            tag = "" if value is None else f", {paths[1]} = {value:g}" if isinstance(value, float) else f", {paths[1]} = {value}"
+            tag = "" if value is None else _value_tag(paths[1], value)
             ax_bw.plot(g[x_key], g["bandwidth_hz"], "o-", color=f"C{i}", label=f"|S| = 0 dB{tag}")
             ax_bw.plot(g[x_key], g["bandwidth_3db_hz"], "^--", color=f"C{i}", label=f"|S| = -3 dB{tag}")
             ax_rms.plot(g[x_key], 100 * g["rms_error_m"], "o-", color=f"C{i}", label=tag.lstrip(", ") or "RMS error")

@@ -114,7 +114,7 @@ def _finite_or_nan(x: Any) -> float:
 
 def loop_limits(build: CaseBuild) -> dict[str, Any]:
     """Stability, bandwidths (Hz), Ms and delay margin (s) of the case's feedback loop on
-    its linear plant with the exact delay."""
+    its linear plant with the exact delay; NaN but ``stable`` for an unstable loop."""
     if build.design is not None:
         f = build.design.figures(build.plant_tf, build.actuator.delay_s)
         values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
@@ -133,7 +133,9 @@ def loop_limits(build: CaseBuild) -> dict[str, Any]:
         r = analyze_loop(build.plant_tf, pid, act, build.name)
         values = (r.stable, r.bandwidth_hz, r.bandwidth_3db_hz, r.ms, r.delay_margin_s)
     stable, *rest = values
-    return dict(zip(LIMIT_METRICS, (bool(stable), *(_finite_or_nan(v) for v in rest))))
+    # an unstable loop has no bandwidth, Ms or margin to speak of (``-`` in ``hhc limits``)
+    rest = [_finite_or_nan(v) if stable else math.nan for v in rest]
+    return dict(zip(LIMIT_METRICS, (bool(stable), *rest)))
 
 
 def evaluate_point(scenario: Scenario, source: str, case: str, overrides: dict[str, Any]) -> dict[str, Any]:

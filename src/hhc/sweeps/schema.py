@@ -79,7 +79,8 @@ class SweepSpec(_Spec):
         if p.values is not None:
             values = list(p.values)
         else:
-            values = [float(v) for v in np.linspace(p.start, p.stop, p.count)]
+            # 12 significant digits: 0.3 rather than linspace's 0.30000000000000004
+            values = [float(f"{v:.12g}") for v in np.linspace(p.start, p.stop, p.count)]
         return [_rounded(v, p.resolution) for v in values]
 
     def points(self) -> list[dict[str, Any]]:
