@@ -422,3 +422,12 @@ def compare(
                   f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "
                   "speed within the budget")
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
+
+
+def _register_commands() -> None:
+    from hhc.cli.sweep import register
+
+    register(app)
+
+
+_register_commands()
