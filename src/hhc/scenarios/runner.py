@@ -21,6 +21,7 @@ import numpy as np
 from hhc.errors import InputError
 from hhc.analysis.limits import plant_tf
 from hhc.controllers.design import Design, design_controller
+from hhc.controllers.pid import PID
 from hhc.controllers.lookahead import (
     TerrainMap,
     TerrainSensor,
@@ -333,16 +334,21 @@ def _reference(spec: Scenario):
     return lambda t: np.where(t >= r.step_at_s, r.step_to_m, r.height_m)
 
 
-def linear_loop(build: CaseBuild) -> DelayedTF:
-    """The loop C(s) A(s) P(s) the sweep is compared with (A: delay and optional valve)."""
-    from hhc.controllers.pid import PID
-
+def loop_parts(build: CaseBuild) -> tuple[PID, DelayedTF]:
+    """The case's P/PI/PID controller as a :class:`PID` and its actuator path A (delay and
+    optional valve, velocity command -> cylinder velocity) for the linear analysis."""
     c = build.controller
     pid = PID(c.kp_m_s_per_m, c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
               c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
               c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0)
     act = velocity_command_path(build.machine, "valve" if build.actuator.valve else "delay",
                                 delay_s=build.actuator.delay_s)
+    return pid, act
+
+
+def linear_loop(build: CaseBuild) -> DelayedTF:
+    """The loop C(s) A(s) P(s) the sweep is compared with (A: delay and optional valve)."""
+    pid, act = loop_parts(build)
     return act * pid.tf() * build.plant_tf
 
 

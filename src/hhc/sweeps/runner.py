@@ -120,16 +120,9 @@ def loop_limits(build: CaseBuild) -> dict[str, Any]:
         values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
     else:
         from hhc.analysis.limits import analyze_loop
-        from hhc.controllers.pid import PID
-        from hhc.models.hydraulics import velocity_command_path
+        from hhc.scenarios.runner import loop_parts
 
-        c = build.controller
-        # the same reading of the engine's controller as hhc.scenarios.runner.linear_loop
-        pid = PID(c.kp_m_s_per_m, c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
-                  c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
-                  c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0)
-        act = velocity_command_path(build.machine, "valve" if build.actuator.valve else "delay",
-                                    delay_s=build.actuator.delay_s)
+        pid, act = loop_parts(build)
         r = analyze_loop(build.plant_tf, pid, act, build.name)
         values = (r.stable, r.bandwidth_hz, r.bandwidth_3db_hz, r.ms, r.delay_margin_s)
     stable, *rest = values
