@@ -1,30 +1,18 @@
 """`hhc limits`: the issue's acceptance lines, run through the CLI."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-from hhc.cli import main
+from tests.cli import cli_subprocess, run
 from tests.reference import paper_values as ref
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-        raise SystemExit(0)
-    out = capsys.readouterr()
-    return info.value.code or 0, out.out, out.err
 
 
 @pytest.fixture(scope="module")
 def limits_json(tmp_path_factory):
     out = tmp_path_factory.mktemp("limits")
-    proc = subprocess.run(
-        [sys.executable, "-c", "from hhc.cli import main; main()", "limits", "--json", "--out", str(out)],
-        capture_output=True, text=True, check=True,
-    )
+    proc = cli_subprocess("limits", "--json", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout), out
 
 
@@ -93,11 +81,7 @@ def test_bad_machine_file_exit_2_one_line_no_output(tmp_path, content, needle):
     m = tmp_path / "bad.toml"
     m.write_text(content)
     out_dir = tmp_path / "never"
-    proc = subprocess.run(
-        [sys.executable, "-c", "from hhc.cli import main; main()", "limits", "--machine", str(m),
-         "--out", str(out_dir)],
-        capture_output=True, text=True,
-    )
+    proc = cli_subprocess("limits", "--machine", str(m), "--out", str(out_dir))
     assert proc.returncode == 2
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()

@@ -4,16 +4,8 @@ import json
 
 import pytest
 
-from hhc.cli import main
+from tests.cli import run
 from tests.reference import paper_values as ref
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-        raise SystemExit(0)
-    out = capsys.readouterr()
-    return info.value.code or 0, out.out, out.err
 
 
 def test_linearize_json_matches_eq20(capsys, tmp_path):

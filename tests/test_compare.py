@@ -5,18 +5,10 @@ import json
 import pytest
 
 from hhc.analysis.limits import plant_tf
-from hhc.cli import main
+from tests.cli import run
 from hhc.controllers.design import DESIGN_NAMES, design_controller
 
 NOISE = ["--set", "sensor.noise_std_m=0.005", "--set", "sensor.period_s=0.01"]
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-        raise SystemExit(0)
-    out = capsys.readouterr()
-    return info.value.code or 0, out.out, out.err
 
 
 @pytest.mark.parametrize("name", DESIGN_NAMES)

@@ -1,28 +1,13 @@
 """Scenarios and `hhc simulate` (issue 4): the paper's experiments, bad input, contracts."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from hhc.cli import main
+from tests.cli import cli_subprocess, run
 from hhc.errors import InputError
 from hhc.scenarios import load_scenario, run_scenario, shipped_scenarios
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as info:
-        main(list(args))
-        raise SystemExit(0)
-    out = capsys.readouterr()
-    return info.value.code or 0, out.out, out.err
-
-
-def cli_subprocess(*args):
-    return subprocess.run([sys.executable, "-c", "from hhc.cli import main; main()", *args],
-                          capture_output=True, text=True)
 
 
 def test_shipped_scenarios_are_versioned():
