@@ -371,34 +371,27 @@ def mechanical_energy(q, qd, params, *, dampers: bool = True) -> float:
     )
 
 
-def velocity_system(params: MachineParams | None = None, name: str = "combine") -> control.NonlinearIOSystem:
-    """The velocity-input model as a python-control ``NonlinearIOSystem``."""
-    params = params or MachineParams()
-    packed = pack_params(params)
+def _iosystem(rhs, output, states, inputs, params: MachineParams | None, name: str) -> control.NonlinearIOSystem:
+    packed = pack_params(params or MachineParams())
     return control.nlsys(
-        lambda t, x, u, prm: velocity_rhs(t, x, u, prm.get("packed", packed)),
-        lambda t, x, u, prm: velocity_output(t, x, u, prm.get("packed", packed)),
-        states=list(VELOCITY_STATES),
-        inputs=list(VELOCITY_INPUTS),
+        lambda t, x, u, prm: rhs(t, x, u, prm.get("packed", packed)),
+        lambda t, x, u, prm: output(t, x, u, prm.get("packed", packed)),
+        states=list(states),
+        inputs=list(inputs),
         outputs=list(OUTPUTS),
         name=name,
         params={"packed": packed},
     )
+
+
+def velocity_system(params: MachineParams | None = None, name: str = "combine") -> control.NonlinearIOSystem:
+    """The velocity-input model as a python-control ``NonlinearIOSystem``."""
+    return _iosystem(velocity_rhs, velocity_output, VELOCITY_STATES, VELOCITY_INPUTS, params, name)
 
 
 def force_system(params: MachineParams | None = None, name: str = "combine_force") -> control.NonlinearIOSystem:
     """The force-input model as a python-control ``NonlinearIOSystem``."""
-    params = params or MachineParams()
-    packed = pack_params(params)
-    return control.nlsys(
-        lambda t, x, u, prm: force_rhs(t, x, u, prm.get("packed", packed)),
-        lambda t, x, u, prm: force_output(t, x, u, prm.get("packed", packed)),
-        states=list(FORCE_STATES),
-        inputs=list(FORCE_INPUTS),
-        outputs=list(OUTPUTS),
-        name=name,
-        params={"packed": packed},
-    )
+    return _iosystem(force_rhs, force_output, FORCE_STATES, FORCE_INPUTS, params, name)
 
 
 # --- allocation-free scalar kernels for fixed-step loops ----------------------------------
