@@ -104,17 +104,15 @@ def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
     plot_root_locus(study.root_locus, ax=fig.add_subplot())
     written += save_figure(fig, out_dir, "fig10_root_locus")
 
-    p_case = study.case("P-")
-    fig = Figure(figsize=(7.5, 5))
-    plot_sensitivity(p_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_P_BANDWIDTH_HZ,
-                     bandwidth_hz=p_case.bandwidth_hz, bandwidth_3db_hz=p_case.bandwidth_3db_hz,
-                     title=f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)")
-    written += save_figure(fig, out_dir, "fig11_sensitivity_p")
-
-    pi_case = study.case("PI-eq30")
-    fig = Figure(figsize=(7.5, 5))
-    plot_sensitivity(pi_case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
-                     bandwidth_hz=pi_case.bandwidth_hz, bandwidth_3db_hz=pi_case.bandwidth_3db_hz,
-                     title=f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)")
-    written += save_figure(fig, out_dir, "fig12_sensitivity_pi_delay")
+    p_case, pi_case = study.case("P-"), study.case("PI-eq30")
+    for case, paper_bw, title, stem in (
+        (p_case, paper.TEXT_P_BANDWIDTH_HZ,
+         f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)", "fig11_sensitivity_p"),
+        (pi_case, paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
+         f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)", "fig12_sensitivity_pi_delay"),
+    ):
+        fig = Figure(figsize=(7.5, 5))
+        plot_sensitivity(case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper_bw,
+                         bandwidth_hz=case.bandwidth_hz, bandwidth_3db_hz=case.bandwidth_3db_hz, title=title)
+        written += save_figure(fig, out_dir, stem)
     return written
