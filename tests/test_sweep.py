@@ -197,3 +197,34 @@ def test_shipped_delay_sweep_is_valid():
     plan = plan_sweep(*load_sweep("delay-v1"))
     assert plan.case == "case3-combine-delay" and plan.spec.controller == "pi-eq30"
     assert [p["actuator.delay_s"] for p in plan.points] == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+
+
+def test_two_limits_sweep_sets_the_published_plant_and_its_zero_damping(tmp_path):
+    """The shipped two-limits sweep: the ``set`` table puts every point on Eq. (20), whose
+    zeros take the swept damping; the loop is re-tuned per point (pi-tuned, Ms <= 2)."""
+    plan = plan_sweep(*load_sweep("two-limits-v1"))
+    assert plan.fixed_overrides == {"plant.kind": "published", "controller.design": "pi-tuned"}
+    assert len(plan.points) == 24
+    small = GRID.replace('controller = "pi-eq30"', 'controller = "pi-tuned"\nset = { "plant.kind" = "published" }') \
+        .replace('path = "machine.m_h_kg"\nstart = 4000.0\nstop = 5000.0\ncount = 2',
+                 'path = "plant.zero_damping"\nvalues = [0.09, 0.2]')
+    run = run_sweep(_plan(tmp_path, small), tmp_path / "out", workers=1)
+    t = run.table
+    assert t["stable"].all()
+    # Ms <= 2 is the tuning constraint (its grid is finer than 1e-3 in |S|)
+    assert (t["ms"] <= 2.0 + 1e-3).all()
+    # a what-if changes the loop: the tuned bandwidths differ between the zero dampings
+    at = t.set_index(["actuator.delay_s", "plant.zero_damping"])
+    assert abs(at.loc[(0.3, 0.2), "bandwidth_3db_hz"] - at.loc[(0.3, 0.09), "bandwidth_3db_hz"]) > 1e-3
+
+
+@pytest.mark.parametrize("body, named", [
+    ('set = { "plant.kind" = "nonlinar" }', "set.plant.kind"),
+    ('set = { "actuator.delay_s" = 0.2 }', "set.actuator.delay_s"),
+    ('set = { "plant.zero_damping" = 0.3 }', "plant.zero_damping"),
+])
+def test_bad_set_table(tmp_path, body, named):
+    text = f'name = "bad"\nscenario = "paper-blocks"\ncase = "case3-combine-delay"\n{body}\n' \
+           '[[parameters]]\npath = "actuator.delay_s"\nvalues = [0.1]\n'
+    with pytest.raises(InputError, match=named.replace(".", r"\.")):
+        _plan(tmp_path, text)

@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from hhc.analysis.frequency import BANDWIDTH_DEFINITIONS
+from hhc.analysis.stability import stability
 from hhc.controllers.pid import PID
 from hhc.models.delayed import DelayedTF
 
@@ -149,4 +150,6 @@ def tune_pid(
     best = controller(x)
     if not stable or excess > 0:
         raise RuntimeError("no PID gains met the constraints (Ms, delay margin, rejection) on this loop")
+    if not stability(actuator * best.tf() * control.tf(plant)).stable:  # the grid count, checked exactly
+        raise RuntimeError("the tuned PID's loop is unstable by the exact Nyquist count (the grid missed it)")
     return TuningResult(best, bw, ms, dm, ms_max, delay_margin_min_s)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from hhc.analysis.stability import stability
 from hhc.analysis.tuning import grid_metrics, tune_pid
 from hhc.controllers.lookahead import InverseKind, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
@@ -89,6 +90,10 @@ class Design:
         _, bw3, _, _ = grid_metrics(loop, omega, level=1 / np.sqrt(2))
         if self.statespace is not None:
             stable = _sampled_loop_stable(self, plant, delay_s)
+        else:
+            # the grid count gives up (unstable) where it cannot resolve the phase; the
+            # argument principle on the exact delay (as in ``hhc limits``) does not
+            stable = stability(DelayedTF(control.tf([1.0], [1.0]), delay_s) * self.pid.tf() * control.tf(plant)).stable
         return LoopFigures(stable, bw, bw3, ms, dm)
 
 

@@ -1,4 +1,4 @@
-"""Figure of a what-if sweep (issue 6): bandwidth and RMS error against the swept parameter.
+"""Figure of a what-if sweep (issue 6): bandwidth and RMS error against the swept parameters.
 
 Top: the feedback loop's bandwidth in Hz, both definitions (|S| = 0 dB solid, |S| = -3 dB
 dashed); bottom: the RMS height error of the simulated run in cm. The first swept
@@ -46,14 +46,41 @@ def _value_tag(path: str, value: object) -> str:
     return f", {path} = {shown}" + ("" if unit is None else f" {unit}")
 
 
+def _grid_curves(ax_bw, ax_rms, table, x_key: str, group_key: str | None, group_values: list) -> None:
+    """Bandwidths and RMS error against ``x_key``, one curve per value of ``group_key``."""
+    groups = [(None, table)] if group_key is None else [(v, table[table[group_key] == v]) for v in group_values]
+    for i, (value, g) in enumerate(groups):
+        g = g.sort_values(x_key, kind="stable")
+        tag = "" if value is None else _value_tag(group_key, value).lstrip(", ")
+        ax_bw.plot(g[x_key], g["bandwidth_hz"], "o-", color=f"C{i}", label=tag or None)
+        ax_bw.plot(g[x_key], g["bandwidth_3db_hz"], "^--", color=f"C{i}")
+        ax_rms.plot(g[x_key], 100 * g["rms_error_m"], "o-", color=f"C{i}", label=tag or "RMS error")
+        unstable = g[~g["stable"].astype(bool)]
+        if len(unstable):
+            ax_bw.plot(unstable[x_key], np.zeros(len(unstable)), "x", color=f"C{i}", ms=9,
+                       label=f"unstable loop {tag}".rstrip())
+    # line styles name the two bandwidth definitions, colours the curves
+    ax_bw.plot([], [], "o-", color="0.3", label="|S| = 0 dB (solid)")
+    ax_bw.plot([], [], "^--", color="0.3", label="|S| = -3 dB (dashed)")
+    if len(groups) > 1:
+        ax_rms.legend(fontsize=7)
+    ax_bw.legend(fontsize=7)
+    ax_rms.set_xlabel(axis_label(x_key))
+
+
 def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
-    """Bandwidths (Hz) and RMS error (cm) against the first swept parameter."""
-    fig = fig or Figure(figsize=(8, 7))
-    ax_bw, ax_rms = fig.subplots(2, 1, sharex=True)
+    """Bandwidths (Hz) and RMS error (cm) against the first swept parameter; a grid over two
+    or more parameters also gets a second column against the second parameter (one curve
+    per value of the first), e.g. bandwidth against delay and against zero damping."""
     table = run.table
     paths = run.plan.spec.paths
+    spec = run.plan.spec
+    two_way = spec.mode == "grid" and len(paths) > 1
+    fig = fig or Figure(figsize=(14, 7) if two_way else (8, 7))
+    axes = fig.subplots(2, 2 if two_way else 1, squeeze=False)
+    ax_bw, ax_rms = axes[0][0], axes[1][0]
     x_key = paths[0]
-    if run.plan.spec.mode == "random":
+    if spec.mode == "random":
         color = table[paths[1]] if len(paths) > 1 else None
         kw = dict(c=color, cmap="viridis") if color is not None else dict(color="C0")
         ax_bw.scatter(table[x_key], table["bandwidth_hz"], marker="o", label="|S| = 0 dB", **kw)
@@ -61,35 +88,27 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
         sc = ax_rms.scatter(table[x_key], 100 * table["rms_error_m"], marker="o", **kw)
         if color is not None:
             fig.colorbar(sc, ax=[ax_bw, ax_rms], label=axis_label(paths[1]))
+        ax_bw.legend(fontsize=7)
+        ax_rms.set_xlabel(axis_label(x_key))
+    elif not two_way:
+        _grid_curves(ax_bw, ax_rms, table, x_key, None, [])
     else:
-        groups = [(None, table)]
-        if len(paths) > 1:
-            rest = {p: run.plan.spec.axis_values(i)[0] for i, p in enumerate(paths) if i > 1}
-            held = table
-            for p, v in rest.items():
-                held = held[held[p] == v]
-            groups = [(v, held[held[paths[1]] == v]) for v in run.plan.spec.axis_values(1)]
-        for i, (value, g) in enumerate(groups):
-            g = g.sort_values(x_key, kind="stable")
-            tag = "" if value is None else _value_tag(paths[1], value)
-            ax_bw.plot(g[x_key], g["bandwidth_hz"], "o-", color=f"C{i}", label=f"|S| = 0 dB{tag}")
-            ax_bw.plot(g[x_key], g["bandwidth_3db_hz"], "^--", color=f"C{i}", label=f"|S| = -3 dB{tag}")
-            ax_rms.plot(g[x_key], 100 * g["rms_error_m"], "o-", color=f"C{i}", label=tag.lstrip(", ") or "RMS error")
-            unstable = g[~g["stable"].astype(bool)]
-            if len(unstable):
-                ax_bw.plot(unstable[x_key], np.zeros(len(unstable)), "x", color=f"C{i}", ms=9,
-                           label=f"unstable loop{tag}")
-        if len(groups) > 1:
-            ax_rms.legend(fontsize=7)
-    ax_bw.set_ylabel("bandwidth (Hz)")
-    ax_rms.set_ylabel("RMS height error (cm)")
-    ax_rms.set_xlabel(axis_label(x_key))
-    ax_bw.legend(fontsize=7)
-    for a in (ax_bw, ax_rms):
-        a.grid(True, alpha=0.3)
+        held = table
+        for i, p in enumerate(paths):  # parameters past the second are held at their first value
+            if i > 1:
+                held = held[held[p] == spec.axis_values(i)[0]]
+        _grid_curves(ax_bw, ax_rms, held, x_key, paths[1], spec.axis_values(1))
+        _grid_curves(axes[0][1], axes[1][1], held, paths[1], x_key, spec.axis_values(0))
+    for row in axes:
+        for a in row:
+            a.grid(True, alpha=0.3)
+    for a in axes[0]:
+        a.set_ylabel("bandwidth (Hz)")
+    for a in axes[1]:
+        a.set_ylabel("RMS height error (cm)")
     plan = run.plan
-    ax_bw.set_title(f"{plan.spec.name}: {plan.scenario.name}, {plan.case}"
-                    + (f", {plan.spec.controller}" if plan.spec.controller else ""))
+    fig.suptitle(f"{plan.spec.name}: {plan.scenario.name}, {plan.case}"
+                 + (f", {plan.spec.controller}" if plan.spec.controller else ""))
     if plan.spec.mode == "grid":
         fig.tight_layout()
     return fig

@@ -32,10 +32,11 @@ from hhc.controllers.lookahead import (
 )
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
+from hhc.models.published import published_plant
 from hhc.models.testbed import testbed_plant
 from hhc.params.io import machine_from_mapping
 from hhc.params.machine import MachineParams
-from hhc.scenarios.schema import Scenario
+from hhc.scenarios.schema import PlantSpec, Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, LinearPlant, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import NonlinearPlant, linearized, published
 from hhc.sim.result import SimulationResult
@@ -170,9 +171,10 @@ class ScenarioResult:
         }
 
 
-def _plant(kind: str, params: MachineParams, height_m: float) -> tuple[Plant, control.TransferFunction]:
+def _plant(spec: PlantSpec, params: MachineParams, height_m: float) -> tuple[Plant, control.TransferFunction]:
     """The simulation plant and the transfer function the analysis uses for it (for the
     nonlinear model: its linearization at the reference height)."""
+    kind = spec.kind
     if kind == "nonlinear":
         from hhc.analysis.linearize import nonlinear_plant
 
@@ -180,7 +182,7 @@ def _plant(kind: str, params: MachineParams, height_m: float) -> tuple[Plant, co
         tf = control.tf(control.minreal(control.tf(nonlinear_plant(params, height_m)), tol=1e-6, verbose=False))
         return plant, tf
     if kind == "published":
-        return published(), plant_tf("published", params)
+        return published(spec.zero_damping), published_plant(spec.zero_damping)
     if kind == "linearized":
         return linearized(params), plant_tf("linearized", params)
     if kind == "testbed":
@@ -215,7 +217,7 @@ def _terrain(spec: Any) -> tr.Terrain | None:
 def _design_basis(basis: Scenario, source: str) -> tuple[control.TransferFunction, float, MachineParams]:
     params = machine_from_mapping(basis.machine, source=f"{source}: [machine]")
     delay = params.delay_s if basis.actuator.delay_s is None else basis.actuator.delay_s
-    return _plant(basis.plant.kind, params, basis.reference.height_m)[1], delay, params
+    return _plant(basis.plant, params, basis.reference.height_m)[1], delay, params
 
 
 def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis: Scenario | None = None) -> CaseBuild:
@@ -236,7 +238,7 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis
         dead_band_a=a.dead_band_a,
     )
     c = spec.controller
-    plant, tf = _plant(spec.plant.kind, params, spec.reference.height_m)
+    plant, tf = _plant(spec.plant, params, spec.reference.height_m)
     design = None
     design_tf, design_delay, design_machine = tf, actuator.delay_s, params
     if c.design is not None:

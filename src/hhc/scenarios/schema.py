@@ -14,7 +14,7 @@ import copy
 import tomllib
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from hhc.errors import InputError
 
@@ -43,6 +43,18 @@ class PlantSpec(_Spec):
     ``travel.header_only``) or ``testbed`` (Fig. 5: G/s)."""
 
     kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
+    zero_damping: float | None = Field(
+        None, gt=0, lt=1,
+        description="what-if for kind = 'published': both zero pairs of Eq. (20) at this damping ratio "
+                    "(Eq. 20: 0.114 and 0.089), at their own natural frequencies")
+
+    @field_validator("zero_damping")
+    @classmethod
+    def _published_only(cls, value: float | None, info: ValidationInfo) -> float | None:
+        kind = info.data.get("kind")
+        if value is not None and kind != "published":
+            raise ValueError(f"plant.kind = 'published' with it (not {kind!r}): the what-if moves Eq. (20)'s zeros")
+        return value
 
 
 class ActuatorSpec(_Spec):
@@ -273,6 +285,7 @@ _EXPECTED = {
     "bool_parsing": lambda c: "true or false",
     "string_type": lambda c: "a string",
     "literal_error": lambda c: f"one of {c['expected']}",
+    "value_error": lambda c: str(c.get("error", "a valid value")),
     "union_tag_invalid": lambda c: f"one of {c['expected_tags']}",
     "missing": lambda c: "a value (the key is required)",
     "too_short": lambda c: f"at least {c.get('min_length', 1)} entries",

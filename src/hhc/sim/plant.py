@@ -144,15 +144,17 @@ def control_name(label: str) -> str:
     return name or "plant"
 
 
-def published() -> LinearPlant:
+def published(zero_damping: float | None = None) -> LinearPlant:
     """Eq. (20), P_com(s), realized as a well-scaled state space (order 5).
+
+    ``zero_damping``: the what-if of :func:`hhc.models.published.published_plant`.
 
     The controllable canonical form of Eq. (20) has output weights up to 8e4 and states of
     order 1e-6 m, which costs accuracy in any integrator; this realization is the cascade
     K / s -> (zero pair 1 / pole pair 1) -> (zero pair 2 / pole pair 2) of Eq. (20)'s
     factors, each biproper section in companion form with O(1-100) coefficients.
     """
-    tf = published_plant()
+    tf = published_plant(zero_damping)
     zeros = np.asarray(tf.zeros())
     poles = np.asarray(tf.poles())
     gain = float(np.real(tf.num[0][0][0] / tf.den[0][0][0]))
@@ -169,7 +171,8 @@ def published() -> LinearPlant:
     check = np.abs(control.evalfr(sys, 1j * 7.0) - control.evalfr(tf, 1j * 7.0))
     if check > 1e-9 * abs(control.evalfr(tf, 1j * 7.0)):
         raise AssertionError("cascade realization of Eq. (20) does not match the transfer function")
-    return LinearPlant(sys.A, sys.B, sys.C, sys.D, name="published Eq. (20)")
+    name = "published Eq. (20)" if zero_damping is None else f"published Eq. (20), zeros at damping {zero_damping:g}"
+    return LinearPlant(sys.A, sys.B, sys.C, sys.D, name=name)
 
 
 def linearized(params: MachineParams | None = None) -> LinearPlant:

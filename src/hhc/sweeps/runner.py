@@ -65,8 +65,8 @@ class SweepPlan:
 
     @property
     def fixed_overrides(self) -> dict[str, Any]:
-        """Keys every point sets besides the swept ones (the sweep's controller design)."""
-        return {} if self.spec.controller is None else {"controller.design": self.spec.controller}
+        """Keys every point sets besides the swept ones (the sweep's ``set`` table and controller design)."""
+        return _fixed(self.spec)
 
     def overrides(self, index: int) -> dict[str, Any]:
         """All keys point ``index`` sets on top of the case."""
@@ -90,11 +90,17 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
         raise InputError(f"{source}: scenario = {spec.scenario!r} is a {scenario.experiment!r} experiment; "
                          "expected a time experiment (the sweep reads the run's error metrics)")
     points = spec.points()
-    fixed = {} if spec.controller is None else {"controller.design": spec.controller}
+    fixed = _fixed(spec)
+    for key, value in spec.fixed.items():
+        try:
+            checked, label = load_scenario(spec.scenario, {key: value})
+            machine_from_mapping(checked.machine, source=f"{label}: [machine]")
+        except InputError as err:
+            raise InputError(f"{source}: key 'set.{key}': {err}") from None
     for i, p in enumerate(spec.parameters):
         first = points[0][p.path]
         try:
-            checked, label = load_scenario(spec.scenario, {p.path: first})
+            checked, label = load_scenario(spec.scenario, {**spec.fixed, p.path: first})
             machine_from_mapping(checked.machine, source=f"{label}: [machine]")
         except InputError as err:
             raise InputError(f"{source}: key 'parameters.{i}.path' = {p.path!r}: {err}") from None
@@ -106,6 +112,10 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
         except InputError as err:
             raise InputError(f"{source}: point {index} {point}: {err}") from None
     return SweepPlan(spec, source, scenario, scenario_source, case, tuple(points))
+
+
+def _fixed(spec: SweepSpec) -> dict[str, Any]:
+    return {**spec.fixed, **({} if spec.controller is None else {"controller.design": spec.controller})}
 
 
 def _finite_or_nan(x: Any) -> float:

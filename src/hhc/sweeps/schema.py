@@ -6,6 +6,7 @@ A sweep file is TOML validated here (pydantic, unknown keys and NaN/inf refused)
     scenario = "paper-blocks"          # shipped scenario or TOML path
     case = "case3-combine-delay"       # optional: default the scenario's last case
     controller = "pi-eq30"             # optional design (hhc.controllers.design)
+    set = { "plant.kind" = "published" }   # optional: keys every point sets
     mode = "grid"                      # or "random" with n_samples and seed
     [[parameters]]
     path = "actuator.delay_s"          # any dotted scenario key (the --set mechanism)
@@ -63,6 +64,8 @@ class SweepSpec(_Spec):
     scenario: str = Field(min_length=1)
     case: str | None = None
     controller: DesignName | None = None
+    fixed: dict[str, Any] = Field(default_factory=dict, alias="set",
+                                  description="keys every point sets (dotted path = TOML value), e.g. plant.kind")
     mode: Literal["grid", "random"] = "grid"
     n_samples: int | None = Field(None, ge=1)
     seed: int | None = Field(None, ge=0)
@@ -136,6 +139,13 @@ def _check(spec: SweepSpec, source: str) -> None:
     elif spec.n_samples is not None or spec.seed is not None:
         raise InputError(f"{source}: key 'n_samples/seed' with mode = 'grid': expected them only with mode = 'random'")
     paths = spec.paths
+    for key, value in spec.fixed.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"{source}: key 'set.{key}' = {value!r}: expected a finite number")
+        if key in paths:
+            raise InputError(f"{source}: key 'set.{key}' is also a swept parameter: expected it in one place")
+    if spec.controller is not None and "controller.design" in spec.fixed:
+        raise InputError(f"{source}: key 'set.controller.design' and key 'controller' both given: expected one")
     twice = sorted({p for p in paths if paths.count(p) > 1})
     if twice:
         raise InputError(f"{source}: key 'parameters' sweeps {twice} twice: expected each path once")
