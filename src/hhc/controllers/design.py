@@ -60,6 +60,10 @@ class Design:
     preview: TerrainSensor | TerrainMap | None = None
     inverse: InverseKind = "full"
     filter_s: float = 0.1
+    #: The feedforward's delay uncertainty, s: the preview target is hedged over the delay
+    #: +- this (:func:`~hhc.controllers.lookahead.hedged_target`); 0.1 s is the half-range
+    #: of the delays the design must stand (0.2-0.4 s, :mod:`hhc.studies.robustness`).
+    timing_hedge_s: float = 0.1
 
     @property
     def period_s(self) -> float | None:

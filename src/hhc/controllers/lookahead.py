@@ -11,8 +11,8 @@ Two preview sources:
 - :class:`TerrainSensor`: a forward-looking range sensor ``lead_m`` ahead of the cutter
   bar, sampled at ``sample_rate_hz`` with Gaussian noise and crop-stubble outliers (a
   share of readings land on stubble, up to ``outlier_height_m`` above the ground), cleaned
-  by a causal running median. The machine's own pitch and heave are taken as compensated
-  (an IMU on the sensor mount).
+  by a running median centred on each reading (known half a window later). The
+  machine's own pitch and heave are taken as compensated (an IMU on the sensor mount).
 - :class:`TerrainMap`: a stored elevation map (e.g. from a previous pass or a survey)
   with a grid ``resolution_m``, per-cell noise and a bias, read at the position a GNSS
   receiver reports: with a Gauss-Markov position error and an uncompensated ``latency_s``
@@ -20,12 +20,14 @@ Two preview sources:
 
 :func:`preview_targets` turns either into the absolute height target the header must
 reach T seconds ahead; :func:`feedforward_command` shapes it into a cylinder velocity
-command with an approximate inverse of the plant.
+command with an approximate inverse of the plant. :func:`hedged_target` makes the target
+robust to an error in the assumed delay.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -44,6 +46,7 @@ __all__ = [
     "body_motion_prediction",
     "feedforward_command",
     "feedforward_lead_s",
+    "hedged_target",
     "InverseKind",
 ]
 
@@ -94,10 +97,18 @@ class TerrainSensor:
         hits = rng.random(z.size) < self.outlier_rate
         z = z + hits * rng.uniform(0.0, self.outlier_height_m, z.size)
         if self.median_window > 1:
-            # causal running median: each output uses the current and the previous samples
-            half = self.median_window // 2
-            z = median_filter(z, size=self.median_window, mode="nearest", origin=half)
+            # centred running median, registered at the spot it is centred on: the cleaned
+            # value of reading k is known once reading k + half has arrived (see
+            # :attr:`cleaning_lag`), which the preview allows for. (A running median over
+            # the current and previous readings, registered at the newest spot, would
+            # place the ground half a window = 0.15 m at 50 Hz and 2.5 m/s behind.)
+            z = median_filter(z, size=self.median_window, mode="nearest")
         return t_read, x_read, z
+
+    @property
+    def cleaning_lag(self) -> int:
+        """Readings that must follow reading k before its cleaned value is known."""
+        return self.median_window // 2
 
 
 @dataclass(frozen=True)
@@ -173,8 +184,8 @@ def preview_targets(
     if isinstance(source, TerrainSensor):
         t_read, x_read, z_read = source.readings(terrain, t_s, x_header_m)
         est = np.interp(query, x_read, z_read)
-        # the newest reading available at each time
-        newest = np.searchsorted(t_read, t_s + 1e-12, side="right") - 1
+        # the newest cleaned reading available at each time
+        newest = np.searchsorted(t_read, t_s + 1e-12, side="right") - 1 - source.cleaning_lag
         newest = np.clip(newest, 0, t_read.size - 1)
         late = query > x_read[newest]
         est[late] = z_read[newest[late]]
@@ -203,6 +214,30 @@ def body_motion_prediction(
     sysd = control.c2d(control.ss(tire_model), dt_s, method="zoh")
     t = np.arange(zf.size) * dt_s
     return np.asarray(control.forced_response(sysd, t, u).outputs).reshape(-1)
+
+
+def hedged_target(target_at: Callable[[float], np.ndarray], horizon_s: float, hedge_s: float) -> np.ndarray:
+    """The preview target for a delay known only within +-``hedge_s``: the mean of the
+    targets for the shortest and the longest delay, (r(t + H - D) + r(t + H + D)) / 2.
+
+    ``target_at(h)`` is the target series previewed ``h`` seconds ahead, ``horizon_s`` = H
+    the nominal horizon, ``hedge_s`` = D <= H. Against the target of the true delay, which
+    is the nominal one shifted by d (|d| <= D), the hedged target responds with the real
+    gain cos(omega D) instead of 1: that is the gain k that minimizes the worst residual
+    |1 - k e^{j omega d}| over |d| <= D (sin(omega D) instead of 2 sin(omega D / 2)) for
+    omega D < pi / 2. A timing error then cannot turn the cancellation of a mode into
+    excitation as early; the price is cos(omega D) of the cancellation when the delay is
+    exact. Above 1 / (4 D) the cosine turns negative (the inverse's filter damps it): at
+    high ground speed, where the terrain moves to those frequencies, the hedge costs
+    accuracy on the nominal machine.
+    """
+    check_number("hedge_s", hedge_s, low=0.0)
+    if hedge_s > horizon_s:
+        raise ValueError(f"hedge_s = {hedge_s!r}: expected at most the horizon {horizon_s!r}")
+    if hedge_s == 0.0:
+        return np.asarray(target_at(horizon_s), dtype=float)
+    return 0.5 * (np.asarray(target_at(horizon_s - hedge_s), dtype=float)
+                  + np.asarray(target_at(horizon_s + hedge_s), dtype=float))
 
 
 def feedforward_lead_s(inverse: InverseKind, filter_s: float) -> float:

@@ -28,6 +28,7 @@ from hhc.controllers.lookahead import (
     body_motion_prediction,
     feedforward_command,
     feedforward_lead_s,
+    hedged_target,
     preview_targets,
 )
 from hhc.models.delayed import DelayedTF
@@ -313,19 +314,27 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
         m = build.design_machine
         horizon += 2.0 * m.valve_damping / m.valve_omega_rad_s
     v = build.travel.speed_m_s
-    target = preview_targets(design.preview, build.terrain, t, x_h, v, horizon)
+    tires = None
     if build.spec.plant.kind == "nonlinear" and not build.travel.header_only:
-        # the same ground reaches the tires later: subtract the header motion the body's
-        # pitch and heave will cause, predicted from the previewed ground under the tires
         from hhc.analysis.linearize import linearize
 
         tires = linearize(build.spec.reference.height_m, build.design_machine).ss[
             "h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]]
-        lead = build.travel.header_lead_m
-        z_f = preview_targets(design.preview, build.terrain, t, x_h, v, horizon, offset_m=-lead)
-        z_r = preview_targets(design.preview, build.terrain, t, x_h, v, horizon,
-                              offset_m=-lead - build.travel.wheelbase_m)
-        target = target - body_motion_prediction(tires, z_f, z_r, build.step.dt_s)
+
+    def target_at(h: float) -> np.ndarray:
+        target = preview_targets(design.preview, build.terrain, t, x_h, v, h)
+        if tires is not None:
+            # the same ground reaches the tires later: subtract the header motion the body's
+            # pitch and heave will cause, predicted from the previewed ground under the tires
+            lead = build.travel.header_lead_m
+            z_f = preview_targets(design.preview, build.terrain, t, x_h, v, h, offset_m=-lead)
+            z_r = preview_targets(design.preview, build.terrain, t, x_h, v, h,
+                                  offset_m=-lead - build.travel.wheelbase_m)
+            target = target - body_motion_prediction(tires, z_f, z_r, build.step.dt_s)
+        return target
+
+    # the delay is known only within +- timing_hedge_s: hedge the target over that range
+    target = hedged_target(target_at, horizon, min(design.timing_hedge_s, horizon))
     return feedforward_command(target, build.step.dt_s, build.design_tf, design.inverse, design.filter_s)
 
 
