@@ -1,4 +1,4 @@
-"""Figures of the limits analysis: Fig. 10 (root locus), Figs. 11-12 (sensitivity)."""
+"""Figures of the limits analysis: Fig. 10 (root locus), Figs. 11-12 (sensitivity), a Bode plot."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.limits import LimitsStudy
     from hhc.analysis.root_locus import RootLocus
 
-__all__ = ["plot_root_locus", "plot_sensitivity", "save_figure", "write_limits_figures"]
+__all__ = ["plot_root_locus", "plot_sensitivity", "plot_loop_bode", "save_figure", "write_limits_figures"]
 
 _MARK_STYLES = ("o", "s", "^", "D")
 
@@ -82,6 +82,36 @@ def plot_sensitivity(resp: SensitivityResponse, ax=None, show_t: bool = True,
     return ax
 
 
+def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
+    """Bode plot of the plant P(jw) and of the loop L(jw) of the PI of Eq. (30) with the
+    exact delay (from its sensitivity, L = 1/S - 1); frequency in Hz, poles and zeros marked."""
+    fig = fig or Figure(figsize=(7.5, 6))
+    ax_mag, ax_ph = fig.subplots(2, 1, sharex=True)
+    case = study.case("PI-eq30")
+    f_hz = case.sensitivity.frequency_hz
+    p = np.asarray(study.plant(2j * np.pi * f_hz)).reshape(-1)
+    loop = 1.0 / case.sensitivity.sensitivity - 1.0
+    for resp, label, style in ((p, f"plant P(s) ({study.plant_kind})", "-"),
+                               (loop, f"loop L(s), PI of Eq. (30), delay {case.delay_s:g} s", "--")):
+        ax_mag.semilogx(f_hz, 20 * np.log10(np.abs(resp)), style, label=label)
+        ax_ph.semilogx(f_hz, np.degrees(np.unwrap(np.angle(resp))), style, label=label)
+    for label, modes, color in (("pole", study.poles, "C3"), ("zero", study.zeros, "C0")):
+        for i, m in enumerate(modes):
+            ax_mag.axvline(m.wn_hz, color=color, lw=0.7, ls=":", label=f"{label}s" if i == 0 else None)
+    ax_mag.axhline(0.0, color="k", lw=0.6)
+    ax_ph.axhline(-180.0, color="k", lw=0.6)
+    ax_mag.set_ylabel("magnitude (dB)")
+    ax_ph.set_ylabel("phase (deg)")
+    ax_ph.set_xlabel("frequency (Hz)")
+    ax_mag.set_title("Bode plot: plant and loop with the exact delay")
+    ax_mag.legend(fontsize=8)
+    for a in (ax_mag, ax_ph):
+        a.grid(True, which="both", alpha=0.3)
+    ax_ph.set_ylim(-720, 90)
+    fig.tight_layout()
+    return fig
+
+
 def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
     """Save ``fig`` as ``stem``.png and ``stem``.svg in ``out_dir``; return the paths."""
     paths = []
@@ -115,4 +145,5 @@ def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
         plot_sensitivity(case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper_bw,
                          bandwidth_hz=case.bandwidth_hz, bandwidth_3db_hz=case.bandwidth_3db_hz, title=title)
         written += save_figure(fig, out_dir, stem)
+    written += save_figure(plot_loop_bode(study), out_dir, "bode_plant_loop")
     return written
