@@ -92,7 +92,7 @@ def _exact(value: Any) -> str:
     return str(value)
 
 
-def _table(table_id: str, heads: Sequence[str], rows: Sequence[Sequence[Any]], caption: str = "") -> str:
+def _table(table_id: str, heads: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in heads)
     body = []
     for row in rows:
@@ -100,8 +100,7 @@ def _table(table_id: str, heads: Sequence[str], rows: Sequence[Sequence[Any]], c
         cells = [c if isinstance(c, _Cell) else _Cell(c) for c in row]
         body.append(f'<tr data-row="{html.escape(str(getattr(name, "value", name)))}">'
                     + "".join(c.render() for c in cells) + "</tr>")
-    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
-    return (f'<div class="table-wrap"><table id="{html.escape(table_id)}">{cap}<thead><tr>{head}</tr></thead>'
+    return (f'<div class="table-wrap"><table id="{html.escape(table_id)}"><thead><tr>{head}</tr></thead>'
             f"<tbody>{''.join(body)}</tbody></table></div>")
 
 
