@@ -158,7 +158,9 @@ def test_report_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, tmp_path
 
 def test_report_machine_file_reaches_every_part(capsys, tmp_path):
     machine = tmp_path / "slow-valve.toml"
-    machine.write_text('name = "slow valve"\ndelay_s = 0.4\n', encoding="utf-8")
+    # the inertia about A must exceed m_h l_cgh^2: the two header keys are only valid together
+    machine.write_text('name = "slow valve, light header"\ndelay_s = 0.4\nm_h_kg = 4000.0\nI_h_kg_m2 = 18000.0\n',
+                       encoding="utf-8")
     bad = tmp_path / "bad.toml"
     bad.write_text("delay_s = nan\n", encoding="utf-8")
     code, _, err = run(capsys, "report", "--machine", str(bad), "--out", str(tmp_path / "x"))
@@ -171,7 +173,7 @@ def test_report_machine_file_reaches_every_part(capsys, tmp_path):
                       sweeps=("delay-v1",))
     rep = run_report(plan, tmp_path / "rep")
     data = rep.to_dict()
-    assert data["machine"]["delay_s"] == 0.4
+    assert data["machine"]["delay_s"] == 0.4 and data["machine"]["m_h_kg"] == 4000.0
     assert [c["delay_s"] for c in data["limits"]["cases"] if "delay" in c["name"] and "nodelay" not in c["name"]] == [0.4, 0.4]
     assert data["experiments"][2]["cases"][2]["delay_s"] == 0.4  # case 3 takes the machine's delay
     assert data["binding_limit"]["delay_s"] == 0.4

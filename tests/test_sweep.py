@@ -219,7 +219,7 @@ def test_two_limits_sweep_sets_the_published_plant_and_its_zero_damping(tmp_path
 
 
 @pytest.mark.parametrize("body, named", [
-    ('set = { "plant.kind" = "nonlinar" }', "set.plant.kind"),
+    ('set = { "plant.kind" = "nonlinar" }', "'nonlinar': expected one of"),
     ('set = { "actuator.delay_s" = 0.2 }', "set.actuator.delay_s"),
     ('set = { "plant.zero_damping" = 0.3 }', "plant.zero_damping"),
 ])

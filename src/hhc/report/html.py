@@ -40,7 +40,7 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: now
 td.text { overflow-wrap: anywhere; }
 figure { margin: 1rem 0 1.6rem; }
 figure img { max-width: min(100%, 900px); height: auto; display: block; border: 1px solid #eaeef2; }
-td:first-child { white-space: nowrap; }
+td:first-child, #machine-table td:nth-child(3) { white-space: nowrap; }
 figcaption { font-size: 0.85rem; color: #57606a; margin-top: 0.3rem; }
 .binding { background: #fff8c5; border-left: 4px solid #d4a72c; padding: 0.6rem 0.9rem; }
 .bad { color: #cf222e; font-weight: 600; }

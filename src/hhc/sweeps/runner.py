@@ -91,12 +91,12 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
                          "expected a time experiment (the sweep reads the run's error metrics)")
     points = spec.points()
     fixed = _fixed(spec)
-    for key, value in spec.fixed.items():
+    if spec.fixed:  # together: machine keys can depend on each other (I_h on m_h)
         try:
-            checked, label = load_scenario(spec.scenario, {key: value})
+            checked, label = load_scenario(spec.scenario, spec.fixed)
             machine_from_mapping(checked.machine, source=f"{label}: [machine]")
         except InputError as err:
-            raise InputError(f"{source}: key 'set.{key}': {err}") from None
+            raise InputError(f"{source}: key 'set' {sorted(spec.fixed)}: {err}") from None
     for i, p in enumerate(spec.parameters):
         first = points[0][p.path]
         try:
