@@ -64,7 +64,11 @@ def test_hedge_minimizes_the_worst_timing_residual():
         hedged_target(target_at, 0.05, 0.1)
 
 
-FIELD = {"controller.design": "lookahead-sensor", "duration_s": 60.0, "terrain.length_m": 200.0}
+# the design delay and the preview's tire ground (no commissioning test, no self-measured
+# ground, one filter): the hedge over the nominal delay's uncertainty alone
+FIELD = {"controller.design": "lookahead-sensor", "duration_s": 60.0, "terrain.length_m": 200.0,
+         "controller.preview.identify_delay": False, "controller.preview.tire_ground": "preview",
+         "controller.preview.body_filter_s": 0.1}
 
 
 @pytest.mark.parametrize("delay_s, valve_hz", [(0.2, 15.0), (0.4, 5.0)])

@@ -10,6 +10,12 @@
 | ``lookahead-sensor`` | PI of Eq. (30) | forward terrain sensor, feedforward through an approximate plant inverse |
 | ``lookahead-map`` | PI of Eq. (30) | terrain map through GNSS, same feedforward |
 
+Through a scenario (:func:`hhc.scenarios.runner.feedforward_series`) the look-ahead leads by
+the delay a commissioning test measured on the machine (:mod:`hhc.controllers.commissioning`)
+and predicts the body's motion from the ground the header's own height sensor measured on
+the way (:class:`~hhc.controllers.lookahead.SelfMeasuredGround`); both can be switched off
+in ``[controller.preview]``.
+
 Every feedback part is a :class:`~hhc.controllers.pid.PID` or a discrete python-control
 ``StateSpace`` whose inputs are the height error e = h_ref - h_measured (m) and, for
 skyhook, the absolute tip velocity w (m/s); the output is the cylinder velocity command.
@@ -27,7 +33,7 @@ import numpy as np
 
 from hhc.analysis.stability import stability
 from hhc.analysis.tuning import grid_metrics, tune_pid
-from hhc.controllers.lookahead import InverseKind, TerrainMap, TerrainSensor
+from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
 from hhc.controllers.pid import PI_EQ30, PID
 from hhc.controllers.smith import smith_predictor, tune_smith
@@ -64,6 +70,20 @@ class Design:
     #: +- this (:func:`~hhc.controllers.lookahead.hedged_target`); 0.1 s is the half-range
     #: of the delays the design must stand (0.2-0.4 s, :mod:`hhc.studies.robustness`).
     timing_hedge_s: float = 0.1
+    #: Identify the machine's effective delay by a commissioning test
+    #: (:func:`~hhc.controllers.commissioning.identify_delay`) and lead the feedforward by
+    #: it instead of the design delay; the target is then hedged by ``identified_hedge_s``
+    #: (the identification's error) instead of ``timing_hedge_s``.
+    identify_delay: bool = False
+    identified_hedge_s: float = 0.02
+    #: Ground under the tires for the body-motion prediction: self-measured (height sensor
+    #: and header accelerometer, :class:`~hhc.controllers.lookahead.SelfMeasuredGround`),
+    #: or None: the preview source's reading of it.
+    tire_ground: SelfMeasuredGround | None = None
+    #: Filter time constant of the inverse for the body-motion part of the feedforward, s
+    #: (None: ``filter_s``). The prediction is smooth (the body filters the ground) and,
+    #: from the self-measured ground, quiet, so it can be filtered less than the preview.
+    body_filter_s: float | None = None
 
     @property
     def period_s(self) -> float | None:

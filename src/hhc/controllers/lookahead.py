@@ -18,6 +18,11 @@ Two preview sources:
   receiver reports: with a Gauss-Markov position error and an uncompensated ``latency_s``
   (the machine thinks it is v * latency behind where it is).
 
+The ground the tires will meet passed under the header 1-3 s earlier, where the machine's
+own height sensor measured it: :class:`SelfMeasuredGround` (height sensor plus an
+accelerometer on the header) estimates it with much less noise than the forward sensor,
+for the prediction of the body's motion (:func:`body_motion_prediction`).
+
 :func:`preview_targets` turns either into the absolute height target the header must
 reach T seconds ahead; :func:`feedforward_command` shapes it into a cylinder velocity
 command with an approximate inverse of the plant. :func:`hedged_target` makes the target
@@ -42,6 +47,8 @@ from hhc.terrain.profiles import Terrain
 __all__ = [
     "TerrainSensor",
     "TerrainMap",
+    "SelfMeasuredGround",
+    "complementary_filters",
     "preview_targets",
     "body_motion_prediction",
     "feedforward_command",
@@ -161,6 +168,101 @@ class TerrainMap:
         w[0] /= math.sqrt(1.0 - a * a)  # start in the stationary distribution
         e = signal.lfilter([self.gnss_error_std_m * math.sqrt(1.0 - a * a)], [1.0, -a], w)
         return e - speed_m_s * self.latency_s
+
+
+def complementary_filters(crossover_hz: float, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete (bilinear) second-order sections of the complementary pair with tau = 1 / (2 pi fc):
+
+    - L(s) = (3 tau s + 1) / (tau s + 1)^3, the low-pass of the preview's ground (it falls
+      off as 3 / (tau s)^2, so little of the forward sensor's noise gets past fc);
+    - H(s) = 1 - L(s) = tau^2 s^2 (tau s + 3) / (tau s + 1)^3, the high-pass of the self-measured
+      ground (second order at low frequency, so the inertial height's drift is cut);
+    - G(s) = H(s) / s^2 = tau^2 (tau s + 3) / (tau s + 1)^3, the height error the high-passed
+      double integral of the accelerometer leaves per unit of acceleration noise.
+
+    L + H = 1: the true ground passes unchanged whatever the phase of the filters; only the
+    errors are split (the forward sensor's below fc, the self-measured ground's above).
+    """
+    check_number("crossover_hz", crossover_hz, low=0.0, strict=True)
+    tau = 1.0 / (2.0 * math.pi * crossover_hz)
+    den = np.poly1d([tau, 1.0]) ** 3
+    nums = (np.poly1d([3.0 * tau, 1.0]), np.poly1d([tau**3, 3.0 * tau**2, 0.0, 0.0]),
+            np.poly1d([tau**3, 3.0 * tau**2]))
+    out = []
+    for num in nums:
+        z, p, k = signal.tf2zpk(num.coeffs, den.coeffs)
+        out.append(signal.zpk2sos(*signal.bilinear_zpk(z, p, k, 1.0 / dt_s)))
+    return out[0], out[1], out[2]
+
+
+def _sosfilt_from(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Causal filter started at rest at the first sample's level (no start-up step)."""
+    return signal.sosfilt(sos, x, zi=signal.sosfilt_zi(sos) * x[0])[0]
+
+
+@dataclass(frozen=True)
+class SelfMeasuredGround:
+    """The ground under the header, measured by the machine itself as it drives over it.
+
+    ground = header absolute height - measured height above ground. The height is the
+    controller's own height sensor (``height_noise_std_m`` white, one reading every
+    ``period_s``; its noise is drawn here from ``seed``, a stream independent of the
+    feedback's draw of the same sensor's noise). The header's absolute height comes from an
+    accelerometer on the header, integrated twice: its white noise (``accel_noise_m_s2_rt_hz``,
+    m/s^2 per sqrt(Hz), one-sided) and drift make the absolute height good only above a few
+    tenths of a hertz, so the estimate is high-passed and the preview's ground (the forward
+    sensor or the map, read at the same spot) supplies the part below ``crossover_hz``
+    (:func:`complementary_filters`). A constant accelerometer bias leaves a constant ground
+    offset in the filters' steady state, which the prediction (deviations only) does not see;
+    a bias that drifts within a run is not modelled.
+
+    Only readings taken by time t are used at time t (the spot must have passed under the
+    header); a spot not reached yet (the tires' ground at high speed with a long horizon)
+    falls back to the preview's reading.
+    """
+
+    height_noise_std_m: float = 0.005
+    period_s: float = 0.01
+    accel_noise_m_s2_rt_hz: float = 1e-3
+    crossover_hz: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_number("height_noise_std_m", self.height_noise_std_m, low=0.0)
+        check_number("period_s", self.period_s, low=0.0, strict=True)
+        check_number("accel_noise_m_s2_rt_hz", self.accel_noise_m_s2_rt_hz, low=0.0)
+        check_number("crossover_hz", self.crossover_hz, low=0.0, strict=True)
+
+    def readings(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray):
+        """(reading times s, positions m, measured ground m, inertial-height error m).
+
+        The measured ground is the true ground minus the height sensor's noise; the
+        inertial-height error is the accelerometer's white noise through G(s) (the
+        high-passed double integral), added after the high-pass in :meth:`estimate`."""
+        t_k = np.arange(t_s[0], t_s[-1] + 0.5 * self.period_s, self.period_s)
+        x_k = np.interp(t_k, t_s, x_header_m)
+        rng = np.random.default_rng(self.seed)
+        z = np.asarray(terrain.elevation_m(x_k), dtype=float) - self.height_noise_std_m * rng.standard_normal(t_k.size)
+        # white noise of one-sided density n: samples of std n sqrt(fs / 2)
+        accel = self.accel_noise_m_s2_rt_hz * math.sqrt(0.5 / self.period_s) * rng.standard_normal(t_k.size)
+        _, _, g = complementary_filters(self.crossover_hz, self.period_s)
+        return t_k, x_k, z, signal.sosfilt(g, accel)
+
+    def estimate(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray, query_m: np.ndarray,
+                 preview_m: np.ndarray) -> np.ndarray:
+        """Ground at ``query_m[i]`` (a spot behind the header) as known at ``t_s[i]``: the
+        high-passed self-measured ground plus the low-passed ``preview_m`` (the preview
+        source's estimate of the same spots)."""
+        t_s, query_m = np.asarray(t_s, dtype=float), np.asarray(query_m, dtype=float)
+        preview_m = np.asarray(preview_m, dtype=float)
+        t_k, x_k, z_k, e_k = self.readings(terrain, t_s, np.asarray(x_header_m, dtype=float))
+        newest = np.clip(np.searchsorted(t_k, t_s + 1e-12, side="right") - 1, 0, t_k.size - 1)
+        late = query_m > x_k[newest]  # not measured yet: the preview's reading alone
+        measured = np.where(late, preview_m, np.interp(query_m, x_k, z_k))
+        error = np.where(late, 0.0, np.interp(query_m, x_k, e_k))
+        dt = float(t_s[1] - t_s[0])  # a uniform time grid
+        low, high, _ = complementary_filters(self.crossover_hz, dt)
+        return _sosfilt_from(high, measured) + error + _sosfilt_from(low, preview_m)
 
 
 def preview_targets(

@@ -22,7 +22,9 @@ from hhc.errors import InputError
 from hhc.analysis.limits import plant_tf
 from hhc.controllers.design import Design, design_controller
 from hhc.controllers.pid import PID
+from hhc.controllers.commissioning import DelayIdentification, identify_delay
 from hhc.controllers.lookahead import (
+    SelfMeasuredGround,
     TerrainMap,
     TerrainSensor,
     body_motion_prediction,
@@ -251,7 +253,15 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis
         except (ValueError, RuntimeError) as err:
             raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
         if design.preview is not None:
-            design = dataclasses.replace(design, inverse=c.preview.inverse, filter_s=c.preview.filter_s)
+            p = c.preview
+            tire_ground = None
+            if p.tire_ground == "self-measured":
+                s = spec.sensor
+                tire_ground = SelfMeasuredGround(s.noise_std_m, s.period_s or spec.dt_s, p.accel_noise_m_s2_rt_hz,
+                                                 p.ground_crossover_hz, s.seed + SELF_MEASURED_SEED_OFFSET)
+            design = dataclasses.replace(design, inverse=p.inverse, filter_s=p.filter_s,
+                                         identify_delay=p.identify_delay, identified_hedge_s=p.identified_hedge_s,
+                                         tire_ground=tire_ground, body_filter_s=_body_filter_s(p))
         controller = _design_config(design, c)
     else:
         controller = ControllerConfig(
@@ -288,6 +298,19 @@ def _preview(name: str, p: Any, seed: int) -> TerrainSensor | TerrainMap | None:
     return None
 
 
+#: Filter time constant of the body-motion part of the feedforward with the self-measured
+#: tire ground, s: less than the preview's 0.1 s, which takes 43 % off the cancellation at
+#: the body's 1.37 Hz pitch mode; the quiet self-measured ground allows it (with the forward
+#: sensor's noisy reading of the tire ground it does not: there the preview's filter stays).
+SELF_MEASURED_BODY_FILTER_S = 0.07
+
+
+def _body_filter_s(p: Any) -> float:
+    if p.body_filter_s is not None:
+        return p.body_filter_s
+    return SELF_MEASURED_BODY_FILTER_S if p.tire_ground == "self-measured" else p.filter_s
+
+
 def _design_config(design: Design, c: Any) -> ControllerConfig:
     """The engine's controller for a design: a PI/PID, or a discrete state space."""
     if design.pid is not None:
@@ -300,42 +323,78 @@ def _design_config(design: Design, c: Any) -> ControllerConfig:
     return ControllerConfig.from_statespace(design.statespace)
 
 
+#: Seed offsets (from the scenario's sensor seed) of the commissioning test's sensor noise
+#: and of the self-measured ground's height-sensor and accelerometer noise.
+COMMISSIONING_SEED_OFFSET = 4000
+SELF_MEASURED_SEED_OFFSET = 3000
+
+
+def commissioning(build: CaseBuild) -> DelayIdentification:
+    """The commissioning test of :mod:`hhc.controllers.commissioning` on the case's machine
+    (its plant, actuator and height sensor, as simulated), fitted with the design model."""
+    return identify_delay(build.plant, build.actuator, build.sensor, build.controller.period_s, build.travel,
+                          build.spec.reference.height_m, build.design_tf, build.step.dt_s,
+                          build.spec.sensor.seed + COMMISSIONING_SEED_OFFSET)
+
+
 def feedforward_series(build: CaseBuild) -> np.ndarray | None:
-    """The look-ahead command of a ``lookahead-*`` design over the run (m/s), or None."""
+    """The look-ahead command of a ``lookahead-*`` design over the run (m/s), or None.
+
+    The command has two parts, each through the plant inverse: the header's own preview
+    (the ground ahead of the header, from the preview source) and, on the nonlinear
+    machine, minus the header motion the body's pitch and heave will cause, predicted from
+    the ground under the tires (self-measured or previewed). The lead is the design delay
+    (plus the nominal valve's group delay), or the commissioning test's identified delay.
+    """
     design = build.design
     if design is None or design.preview is None or build.terrain is None:
         return None
     t = np.arange(build.step.n_steps + 1) * build.step.dt_s
     x_h = build.travel.positions_m(t)[0]
-    # the controller knows its design model and delay, not the true (possibly perturbed) ones
-    horizon = build.design_delay_s + feedforward_lead_s(design.inverse, design.filter_s)
-    if build.actuator.valve:
-        # the valve of Eq. (22) lags by its group delay 2 zeta / omega_v at low frequency
-        m = build.design_machine
-        horizon += 2.0 * m.valve_damping / m.valve_omega_rad_s
+    dt = build.step.dt_s
+    if design.identify_delay:
+        # the delay as measured on this machine (transport delay and valve lag together)
+        delay, hedge = commissioning(build).delay_s, design.identified_hedge_s
+    else:
+        # the controller knows its design model and delay, not the true (possibly perturbed) ones
+        delay, hedge = build.design_delay_s, design.timing_hedge_s
+        if build.actuator.valve:
+            # the valve of Eq. (22) lags by its group delay 2 zeta / omega_v at low frequency
+            m = build.design_machine
+            delay += 2.0 * m.valve_damping / m.valve_omega_rad_s
     v = build.travel.speed_m_s
-    tires = None
+
+    def header_at(h: float) -> np.ndarray:
+        return preview_targets(design.preview, build.terrain, t, x_h, v, h)
+
+    def command(target_at: Callable[[float], np.ndarray], filter_s: float) -> np.ndarray:
+        horizon = delay + feedforward_lead_s(design.inverse, filter_s)
+        # the delay is known only within +- hedge: hedge the target over that range
+        target = hedged_target(target_at, horizon, min(hedge, horizon))
+        return feedforward_command(target, dt, build.design_tf, design.inverse, filter_s)
+
+    ff = command(header_at, design.filter_s)
     if build.spec.plant.kind == "nonlinear" and not build.travel.header_only:
         from hhc.analysis.linearize import linearize
 
         tires = linearize(build.spec.reference.height_m, build.design_machine).ss[
             "h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]]
+        lead, base = build.travel.header_lead_m, build.travel.wheelbase_m
 
-    def target_at(h: float) -> np.ndarray:
-        target = preview_targets(design.preview, build.terrain, t, x_h, v, h)
-        if tires is not None:
-            # the same ground reaches the tires later: subtract the header motion the body's
-            # pitch and heave will cause, predicted from the previewed ground under the tires
-            lead = build.travel.header_lead_m
-            z_f = preview_targets(design.preview, build.terrain, t, x_h, v, h, offset_m=-lead)
-            z_r = preview_targets(design.preview, build.terrain, t, x_h, v, h,
-                                  offset_m=-lead - build.travel.wheelbase_m)
-            target = target - body_motion_prediction(tires, z_f, z_r, build.step.dt_s)
-        return target
+        def body_at(h: float) -> np.ndarray:
+            # the same ground reaches the tires later: the header motion the body's pitch and
+            # heave will cause, predicted from the ground under the tires
+            z = []
+            for offset in (-lead, -lead - base):
+                previewed = preview_targets(design.preview, build.terrain, t, x_h, v, h, offset_m=offset)
+                if design.tire_ground is not None:
+                    previewed = design.tire_ground.estimate(build.terrain, t, x_h, x_h + v * h + offset, previewed)
+                z.append(previewed)
+            return body_motion_prediction(tires, z[0], z[1], dt)
 
-    # the delay is known only within +- timing_hedge_s: hedge the target over that range
-    target = hedged_target(target_at, horizon, min(design.timing_hedge_s, horizon))
-    return feedforward_command(target, build.step.dt_s, build.design_tf, design.inverse, design.filter_s)
+        body_filter = design.filter_s if design.body_filter_s is None else design.body_filter_s
+        ff = ff - command(body_at, body_filter)
+    return ff
 
 
 def _reference(spec: Scenario):

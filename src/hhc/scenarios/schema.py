@@ -91,6 +91,15 @@ class PreviewSpec(_Spec):
     latency_s: NonNegFloat = 0.05
     inverse: Literal["kinematic", "full"] = "full"
     filter_s: PositiveFloat = 0.1
+    #: commissioning test: the controller measures its machine's effective delay
+    identify_delay: bool = True
+    identified_hedge_s: NonNegFloat = 0.02
+    #: ground under the tires: "self-measured" (height sensor + header accelerometer) or "preview"
+    tire_ground: Literal["self-measured", "preview"] = "self-measured"
+    accel_noise_m_s2_rt_hz: NonNegFloat = 0.001
+    ground_crossover_hz: PositiveFloat = 0.1
+    #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
+    body_filter_s: PositiveFloat | None = None
 
 
 DesignName = Literal["pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"]
