@@ -11,9 +11,8 @@ from scipy import integrate, signal
 from hhc.controllers.lookahead import SelfMeasuredGround, complementary_filters
 from hhc.params.io import machine_from_mapping
 from hhc.scenarios import load_scenario
-from hhc.scenarios.runner import _reference, build_case, commissioning, feedforward_series
-from hhc.sim import prepare
-from hhc.studies.robustness import perturbation_samples
+from hhc.scenarios.runner import build_case, commissioning
+from hhc.studies.robustness import perturbation_samples, robustness_study
 from hhc.terrain import iso8608_profile
 
 DT = 0.001
@@ -134,17 +133,11 @@ def test_self_measured_ground_errors_have_the_stated_sizes():
 
 
 def _worst_rms(design, extra=None, n=5):
-    spec, src, o, name, nominal, machine = _field(design, extra)
-    worst = 0.0
-    for sample in perturbation_samples(n, 0, machine, DT):
-        _, perturbed = spec.case_spec(src, {**o, **sample}, None)
-        b = build_case(name, perturbed, src, design_basis=nominal)
-        loop = prepare(b.plant, b.controller, b.actuator, b.sensor, b.step)
-        r = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m,
-                     feedforward_m_s=feedforward_series(b))
-        assert not r.diverged
-        worst = max(worst, float(np.sqrt(np.mean(r.error_m**2))))
-    return worst
+    """Worst RMS error over ``n`` perturbations: the robustness study of `hhc compare`."""
+    spec, src, o, *_ = _field(design, extra)
+    result = robustness_study(spec, src, o, n=n, seed=0)
+    assert result.unstable_share == 0.0
+    return result.worst_rms_error_m
 
 
 def test_lookahead_worst_case_is_three_times_better_than_pi_on_field_iso_c():

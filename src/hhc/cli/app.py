@@ -416,11 +416,12 @@ def compare(
         worst = cm(c["worst_rms_error_m"]) if c["worst_rms_error_m"] is not None or not c["unstable_share"] else \
             f"{100 * c['unstable_share']:.0f} % unstable"
         table.add_row(c["name"], num(c["bandwidth_hz"], ".3f"), num(c["ms"], ".2f"), num(c["delay_margin_s"], ".2f"),
-                      rms, cm(c["max_error_m"]), str(c["strikes"]), worst, num(c["max_speed_m_s"], ".2f"))
+                      rms, cm(c["max_error_m"]), str(c["strikes"]), worst,
+                      (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"))
     console.print(table)
     console.print("BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; hits: ground strikes; "
                   f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "
-                  "speed within the budget")
+                  "speed within the budget (>=: it passed at the top of the speed scan)")
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
 
 

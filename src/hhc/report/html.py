@@ -266,6 +266,8 @@ def _speed_cell(c: dict[str, Any], k: str) -> _Cell:
     if v == 0.0 and c["speed_points"]:
         slowest = min(p["speed_m_s"] for p in c["speed_points"])
         return _Cell(v, k + "max_speed_m_s", text=f"0 (fails at {slowest:g})", css="num bad")
+    if c["max_speed_capped"]:  # passed at the top of the scan: at least this fast
+        return _Cell(v, k + "max_speed_m_s", text=f"≥ {v:.2f}")
     return _Cell(v, k + "max_speed_m_s", ".2f")
 
 

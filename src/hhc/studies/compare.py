@@ -61,6 +61,7 @@ class ControllerRow:
             "unstable_share": None if self.robustness is None else self.robustness.unstable_share,
             "robustness": None if self.robustness is None else self.robustness.to_dict(),
             "max_speed_m_s": None if self.speed is None else self.speed.max_speed_m_s,
+            "max_speed_capped": None if self.speed is None else self.speed.capped,
             "speed_points": None if self.speed is None else self.speed.to_dict()["points"],
         }
 
