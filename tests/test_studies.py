@@ -57,3 +57,14 @@ def test_robustness_study_reports_nominal_median_worst():
     assert d["n_runs"] == 4 and 0.0 <= d["unstable_share"] <= 1.0
     rms = d["rms_error_m"]
     assert rms["worst"] >= rms["median"] > 0 and rms["nominal"] > 0
+
+
+def test_lookahead_doubles_the_ground_speed_of_eq30_on_field_iso_c():
+    """Issue 5: on field-iso-c at the default budget (|e| <= 5 cm over 95 % of the distance,
+    no strike) the look-ahead's maximum ground speed is at least twice the PI of Eq. (30)'s
+    (observed 1.98 m/s against >= 12 m/s, the top of the scan)."""
+    spec, src = load_scenario("field-iso-c")
+    pi = max_ground_speed(spec, src, {"controller.design": "pi-eq30"}, Budget())
+    ahead = max_ground_speed(spec, src, {"controller.design": "lookahead-sensor"}, Budget())
+    assert 0.5 < pi.max_speed_m_s < 6.0 and not pi.capped
+    assert ahead.max_speed_m_s >= 2.0 * pi.max_speed_m_s
