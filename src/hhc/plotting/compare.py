@@ -75,7 +75,7 @@ def plot_speed_error(cmp: Comparison, fig: Figure | None = None) -> Figure:
         v = [p.speed_m_s for p in pts]
         ax_s.plot(v, [100 * p.share_outside_band for p in pts], "o-", ms=3, color=f"C{i}", label=row.name)
         ax_r.plot(v, [100 * p.rms_error_m for p in pts], "o-", ms=3, color=f"C{i}",
-                  label=f"{row.name}: max {row.speed.max_speed_m_s:.2f} m/s")
+                  label=f"{row.name}: max {'>= ' if row.speed.capped else ''}{row.speed.max_speed_m_s:.2f} m/s")
         ax_s.axvline(row.speed.max_speed_m_s, color=f"C{i}", ls=":", lw=1)
     ax_s.axhline(100 * (1 - cmp.budget.coverage), color="k", ls="--", lw=1, label="budget")
     ax_s.set_xlabel("ground speed (m/s)")
