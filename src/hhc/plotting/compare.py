@@ -16,6 +16,11 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_traces", "plot_error_distribution", "plot_speed_error", "write_compare_figures"]
 
 
+def _where(cmp: Comparison) -> str:
+    """"scenario, case", or the scenario alone when its one case carries its name."""
+    return cmp.scenario.name if cmp.case == cmp.scenario.name else f"{cmp.scenario.name}, {cmp.case}"
+
+
 def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
     """Target and header height (top) and height error (bottom) of every controller."""
     fig = fig or Figure(figsize=(10, 7))
@@ -37,7 +42,7 @@ def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
     ax_e.legend(fontsize=7, ncol=2, loc="upper right")
     for a in (ax_h, ax_e):
         a.grid(True, alpha=0.3)
-    ax_h.set_title(f"{cmp.scenario.name}, {cmp.case}: controllers compared")
+    ax_h.set_title(f"{_where(cmp)}: controllers compared")
     fig.tight_layout()
     return fig
 
@@ -57,7 +62,7 @@ def plot_error_distribution(cmp: Comparison, fig: Figure | None = None) -> Figur
     ax.set_yscale("log")
     ax.set_xlabel("height error h_ref - h (cm)")
     ax.set_ylabel("probability density (1/cm)")
-    ax.set_title(f"{cmp.scenario.name}, {cmp.case}: error distribution")
+    ax.set_title(f"{_where(cmp)}: error distribution")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
