@@ -24,6 +24,10 @@ app = typer.Typer(
 )
 console = Console()
 
+#: The designs of :data:`hhc.controllers.design.DESIGN_NAMES`, spelled out so that the CLI
+#: starts without importing the controllers (tests/test_compare.py checks they agree).
+DESIGNS = ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")
+
 
 class PlantChoice(str, Enum):
     published = "published"
@@ -366,8 +370,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
 @app.command()
 def compare(
     scenario: Annotated[str, typer.Argument(help="A shipped scenario or a TOML file (a time experiment).")],
-    controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated designs: pi-eq30, pi-tuned, smith, lqg, skyhook, lookahead-sensor, lookahead-map.")] = ",".join(
-        ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")),
+    controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated designs: pi-eq30, pi-tuned, smith, lqg, skyhook, lookahead-sensor, lookahead-map.")] = ",".join(DESIGNS),
     budget: Annotated[str, typer.Option("--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed.")] = "0.05:0.95:0",
     case: Annotated[Optional[str], typer.Option("--case", help="The scenario case to use (default: its last).")] = None,
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable.")] = None,
@@ -430,8 +433,7 @@ def report(
     machine: MachineOption = None,
     plant: Annotated[PlantChoice, typer.Option(help="Plant of the limits analysis (Eq. 20, Eqs. 17-19, or the nonlinear model at h_set_m).")] = PlantChoice.published,
     scenario: Annotated[Optional[list[str]], typer.Option("--scenario", help="Scenario for the controller comparison (repeatable; default paper-blocks).")] = None,
-    controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated designs to compare.")] = ",".join(
-        ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")),
+    controllers: Annotated[str, typer.Option("--controllers", help="Comma-separated designs to compare.")] = ",".join(DESIGNS),
     set_: Annotated[Optional[list[str]], typer.Option("--set", help="Override a key of the comparison scenarios: KEY=VALUE. Repeatable.")] = None,
     budget: Annotated[str, typer.Option("--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed.")] = "0.05:0.95:0",
     robust_runs: Annotated[int, typer.Option("--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip).")] = 10,

@@ -58,10 +58,11 @@ def write_report(report: Report, out_dir: str | Path) -> ReportFiles:
             figures[f"compare-{j}-{p.stem}"] = p
     for run in report.sweeps:
         figures[f"sweep-{run.plan.spec.name}"] = png(write_sweep_figure(run, fig_dir))[0]
+    data = report.to_dict()
     json_path = out / "report.json"
-    json_path.write_text(json.dumps(report.to_dict(), indent=2, allow_nan=False), encoding="utf-8")
+    json_path.write_text(json.dumps(data, indent=2, allow_nan=False), encoding="utf-8")
     html_path = out / "report.html"
     partial = out / ".report.html.partial"
-    partial.write_text(render_html(report, figures), encoding="utf-8")
+    partial.write_text(render_html(report.plan, data, figures), encoding="utf-8")
     partial.replace(html_path)
     return ReportFiles(html_path, json_path, figures)

@@ -1,7 +1,7 @@
 """The study report as one self-contained HTML file (issue 6).
 
-:func:`render_html` turns a computed :class:`~hhc.report.study.Report` and the PNG
-figures written for it into one page: figures are embedded as ``data:`` URIs, the style
+:func:`render_html` turns a computed :class:`~hhc.report.study.Report` (its ``to_dict()``) and
+the PNG figures written for it into one page: figures are embedded as ``data:`` URIs, the style
 sheet is inline, nothing is fetched from a network. Every number shown is read from the
 ``to_dict()`` of a result object (what ``hhc limits``, ``hhc simulate`` and ``hhc compare``
 print with ``--json``); each numeric cell carries the exact value in ``data-value`` and
@@ -19,7 +19,7 @@ from typing import Any
 
 from hhc import paper
 from hhc.params import MachineParams
-from hhc.report.study import Report
+from hhc.report.study import ReportPlan, machine_overrides
 
 __all__ = ["render_html", "fmt"]
 
@@ -115,11 +115,11 @@ def _p(text: str) -> str:
 
 
 def _machine_section(params: MachineParams) -> str:
-    base = MachineParams()
+    changed_keys = machine_overrides(params)  # what reaches the scenarios as machine.<key>
     rows = []
     for i, r in enumerate(MachineParams.describe()):  # the rows of ``hhc machine --json``
         value = getattr(params, r["key"])
-        changed = value != getattr(base, r["key"])
+        changed = f"machine.{r['key']}" in changed_keys
         rows.append([r["key"], _Cell(value, f"parameters.{i}.value", ".6g", css="num bad" if changed else None), r["unit"],
                      r["source"] + (" (changed by the machine file)" if changed else ""), r["description"]])
     return (f"<h2 id='machine'>The machine: {html.escape(params.name)}</h2>"
@@ -296,8 +296,8 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
     return out
 
 
-def _binding_section(report: Report, data: dict[str, Any]) -> str:
-    text = report.binding.statement()
+def _binding_section(data: dict[str, Any]) -> str:
+    text = data["binding_limit"]["statement"]
     if data["comparisons"]:
         cmp = data["comparisons"][0]
         by_name = {c["name"]: c for c in cmp["controllers"]}
@@ -313,12 +313,12 @@ def _binding_section(report: Report, data: dict[str, Any]) -> str:
             f"<div class='binding' id='binding-statement'>{_p(text)}</div>")
 
 
-def render_html(report: Report, figures: dict[str, Path]) -> str:
-    """The whole page. ``figures`` maps each figure's key to its PNG file."""
-    data = report.to_dict()
-    params = report.plan.params
+def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]) -> str:
+    """The whole page from a report's ``to_dict()`` (``data``) and its plan; ``figures``
+    maps each figure's key to its PNG file."""
+    params = plan.params
     sections = [
-        _binding_section(report, data),
+        _binding_section(data),
         _machine_section(params),
         _modes_section(data["limits"]),
         _limits_section(data["limits"], figures),
@@ -340,6 +340,6 @@ def render_html(report: Report, figures: dict[str, Path]) -> str:
             f"<h1>{html.escape(title)}</h1>"
             f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
             f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
-            f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(report.plan.plant)}. "
+            f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(plan.plant)}. "
             f"SI units; frequencies in Hz.</p>"
             + toc + "".join(sections) + "</main></body></html>")
