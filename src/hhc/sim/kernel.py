@@ -206,6 +206,46 @@ def _lti_sample(lti, xc, xcn, err, w_meas):
     return u
 
 
+@njit(cache=True)
+def _controller_params(ctrl, act, ctrl_every, dt):
+    """The packed controller and actuator as scalars (module docstring): (c_kind, kp, ki, kd,
+    t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl)."""
+    return (int(ctrl[0]), ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], int(ctrl[6]), ctrl[7],
+            act[0], act[1], act[2], act[3], ctrl_every * dt)
+
+
+@njit(cache=True, inline="always")
+def _sense(h, noise_k, first, meas, sensor_a):
+    """One height-sensor sample: the reading h + noise through the sensor's first-order
+    low-pass (the first reading taken as it is)."""
+    m = h + noise_k
+    return m if first else sensor_a * meas + (1.0 - sensor_a) * m
+
+
+@njit(cache=True, inline="always")
+def _controller_sample(lti, xc, xcn, err, meas, w_meas, ff_k, first, integral, d_term, meas_prev, c_kind, kp, ki,
+                       kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl):
+    """One controller sample, the lti controller or the P/PI/PID of :func:`_command`:
+    returns ``(v_cmd, current, integral, d_term, meas_prev)``."""
+    if lti is not None:
+        u_c = _plus(_lti_sample(lti, xc, xcn, err, w_meas), ff_k)
+        v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
+        return v_cmd, current, integral, d_term, meas_prev
+    return _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt, dead_zone, aw,
+                    t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k)
+
+
+@njit(cache=True, inline="always")
+def _delay_line(ring, slot, v_cmd):
+    """Put step k's command into its ring slot and take the command of step k - delay_steps
+    from the next slot (zero before t = T); returns (next slot, that command)."""
+    ring[slot] = v_cmd
+    slot += 1
+    if slot == ring.size:
+        slot = 0
+    return slot, ring[slot]
+
+
 def _row(a, r):
     """``a[r]``, or None for ``a`` None (compiled: see the overload below)."""
     return None if a is None else a[r]
@@ -314,19 +354,8 @@ def run_loop(
     o += 1
     e_hd = pp[o : o + nw]
 
-    c_kind = int(ctrl[0])
-    kp = ctrl[1]
-    ki = ctrl[2]
-    kd = ctrl[3]
-    t_filt = ctrl[4]
-    dead_zone = ctrl[5]
-    aw = int(ctrl[6])
-    t_track = ctrl[7]
-    k_hydr = act[0]
-    i_lim = act[1]
-    dead_band = act[2]
-    v_lim = act[3]
-    t_ctrl = ctrl_every * dt
+    (c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim,
+     t_ctrl) = _controller_params(ctrl, act, ctrl_every, dt)
 
     x = np.empty(n)
     for i in range(n):
@@ -339,8 +368,7 @@ def run_loop(
     tmp = np.empty(n)
     w = np.zeros(nw)
     ring = np.zeros(delay_steps + 1)
-    ring_len = delay_steps + 1
-    slot = 0  # ring slot of step k (k mod ring_len), kept by counting: no division per step
+    slot = 0  # ring slot of step k (k mod ring.size), kept by counting: no division per step
     sensor_count = 0  # steps until the next sensor sample
     ctrl_count = 0  # steps until the next controller sample
 
@@ -352,9 +380,9 @@ def run_loop(
     v_cmd = 0.0
     current = 0.0
     first = True
-    if lti is not None:
-        xc = np.zeros(int(lti[0]))  # lti controller state
-        xcn = np.empty(int(lti[0]))
+    n_c = 0 if lti is None else int(lti[0])
+    xc = np.zeros(n_c)  # lti controller state (none for P/PI/PID)
+    xcn = np.empty(n_c)
     w_meas = 0.0
     u_act = 0.0  # input held over the step before k (0 before the start)
 
@@ -368,12 +396,8 @@ def run_loop(
 
         if sensor_count == 0:
             sensor_count = sensor_every
-            m = h + noise[i_noise]
+            meas = _sense(h, noise[i_noise], first, meas, sensor_a)
             i_noise += 1
-            if first:
-                meas = m
-            else:
-                meas = sensor_a * meas + (1.0 - sensor_a) * m
             if noise_w is not None:
                 kw = k - 1 if k > 0 else 0
                 w_abs = d_hd * u_act
@@ -385,25 +409,15 @@ def run_loop(
 
         if ctrl_count == 0:
             ctrl_count = ctrl_every
-            ff_k = _row(ff, k)
-            if lti is not None:
-                u_c = _plus(_lti_sample(lti, xc, xcn, h_ref[k] - meas, w_meas), ff_k)
-                v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
-            else:
-                v_cmd, current, integral, d_term, meas_prev = _command(
-                    h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
-                    dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k,
-                )
+            v_cmd, current, integral, d_term, meas_prev = _controller_sample(
+                lti, xc, xcn, h_ref[k] - meas, meas, w_meas, _row(ff, k), first, integral, d_term, meas_prev,
+                c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+            )
             first = False
 
         sensor_count -= 1
         ctrl_count -= 1
-        # the slot after k's holds the command of step k - delay_steps (zero before t = T)
-        ring[slot] = v_cmd
-        slot += 1
-        if slot == ring_len:
-            slot = 0
-        u_act = ring[slot]
+        slot, u_act = _delay_line(ring, slot, v_cmd)
 
         v_act = d_v * u_act
         for j in range(n):
@@ -519,19 +533,8 @@ def run_loop_nonlinear(
     l_hi = pp[6]
     p = pp[7:]
 
-    c_kind = int(ctrl[0])
-    kp = ctrl[1]
-    ki = ctrl[2]
-    kd = ctrl[3]
-    t_filt = ctrl[4]
-    dead_zone = ctrl[5]
-    aw = int(ctrl[6])
-    t_track = ctrl[7]
-    k_hydr = act[0]
-    i_lim = act[1]
-    dead_band = act[2]
-    v_lim = act[3]
-    t_ctrl = ctrl_every * dt
+    (c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim,
+     t_ctrl) = _controller_params(ctrl, act, ctrl_every, dt)
 
     # read x0 by a run-time index: run_any compiles this function for linear plants' x0
     # of other lengths too (never called with them)
@@ -546,7 +549,6 @@ def run_loop_nonlinear(
     tip0 = tip_height_scalar(x[2], x[3], x[4], p)
 
     ring = np.zeros(delay_steps + 1)
-    ring_len = delay_steps + 1
     slot = 0
     sensor_count = 0
     ctrl_count = 0
@@ -558,9 +560,9 @@ def run_loop_nonlinear(
     v_cmd = 0.0
     current = 0.0
     first = True
-    if lti is not None:
-        xc = np.zeros(int(lti[0]))  # lti controller state
-        xcn = np.empty(int(lti[0]))
+    n_c = 0 if lti is None else int(lti[0])
+    xc = np.zeros(n_c)  # lti controller state (none for P/PI/PID)
+    xcn = np.empty(n_c)
     w_meas = 0.0
     u_act = 0.0  # command held over the step before k (0 before the start)
 
@@ -573,36 +575,23 @@ def run_loop_nonlinear(
 
         if sensor_count == 0:
             sensor_count = sensor_every
-            m = h + noise[i_noise]
+            meas = _sense(h, noise[i_noise], first, meas, sensor_a)
             i_noise += 1
-            if first:
-                meas = m
-            else:
-                meas = sensor_a * meas + (1.0 - sensor_a) * m
             if noise_w is not None:
                 w_abs = tip_rate_scalar(l_c, x[3], x[4], x[5], x[6], x[0] if valve else u_act, p)
                 w_meas = w_abs + noise_w[i_noise - 1]
 
         if ctrl_count == 0:
             ctrl_count = ctrl_every
-            ff_k = _row(ff, k)
-            if lti is not None:
-                u_c = _plus(_lti_sample(lti, xc, xcn, h_ref[k] - meas, w_meas), ff_k)
-                v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
-            else:
-                v_cmd, current, integral, d_term, meas_prev = _command(
-                    h_ref[k] - meas, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt,
-                    dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k,
-                )
+            v_cmd, current, integral, d_term, meas_prev = _controller_sample(
+                lti, xc, xcn, h_ref[k] - meas, meas, w_meas, _row(ff, k), first, integral, d_term, meas_prev,
+                c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+            )
             first = False
 
         sensor_count -= 1
         ctrl_count -= 1
-        ring[slot] = v_cmd
-        slot += 1
-        if slot == ring_len:
-            slot = 0
-        u_act = ring[slot]
+        slot, u_act = _delay_line(ring, slot, v_cmd)
 
         out[CH_H, k] = h
         out[CH_H_REF, k] = h_ref[k]
