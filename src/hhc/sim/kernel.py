@@ -246,6 +246,19 @@ def _delay_line(ring, slot, v_cmd):
     return slot, ring[slot]
 
 
+@njit(cache=True, inline="always")
+def _record(out, k, h, h_ref_k, ground_k, meas, v_cmd, v, current):
+    """The channels both loops record at step k (the nonlinear one adds pitch and heave)."""
+    out[CH_H, k] = h
+    out[CH_H_REF, k] = h_ref_k
+    out[CH_GROUND, k] = ground_k
+    out[CH_ERROR, k] = h_ref_k - h
+    out[CH_H_MEAS, k] = meas
+    out[CH_V_CMD, k] = v_cmd
+    out[CH_V, k] = v
+    out[CH_CURRENT, k] = current
+
+
 def _row(a, r):
     """``a[r]``, or None for ``a`` None (compiled: see the overload below)."""
     return None if a is None else a[r]
@@ -422,14 +435,7 @@ def run_loop(
         v_act = d_v * u_act
         for j in range(n):
             v_act += c_v[j] * x[j]
-        out[CH_H, k] = h
-        out[CH_H_REF, k] = h_ref[k]
-        out[CH_GROUND, k] = ground_h[k]
-        out[CH_ERROR, k] = h_ref[k] - h
-        out[CH_H_MEAS, k] = meas
-        out[CH_V_CMD, k] = v_cmd
-        out[CH_V, k] = v_act
-        out[CH_CURRENT, k] = current
+        _record(out, k, h, h_ref[k], ground_h[k], meas, v_cmd, v_act, current)
         if noise_w is not None:
             out[CH_W_MEAS, k] = w_meas
 
@@ -593,14 +599,7 @@ def run_loop_nonlinear(
         ctrl_count -= 1
         slot, u_act = _delay_line(ring, slot, v_cmd)
 
-        out[CH_H, k] = h
-        out[CH_H_REF, k] = h_ref[k]
-        out[CH_GROUND, k] = ground_h[k]
-        out[CH_ERROR, k] = h_ref[k] - h
-        out[CH_H_MEAS, k] = meas
-        out[CH_V_CMD, k] = v_cmd
-        out[CH_V, k] = x[0] if valve else u_act
-        out[CH_CURRENT, k] = current
+        _record(out, k, h, h_ref[k], ground_h[k], meas, v_cmd, x[0] if valve else u_act, current)
         out[CH_THETA, k] = x[3]
         out[CH_HEAVE, k] = x[4]
         if noise_w is not None:
