@@ -34,15 +34,22 @@ import sys
 import time
 
 import control
-import numpy as np
-
 import numba
+import numpy as np
 
 from hhc import paper
 from hhc.models import multibody as mb
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
-from hhc.sim import ActuatorConfig, ControllerConfig, NonlinearPlant, StepConfig, numba_threads, prepare, published
+from hhc.sim import (
+    ActuatorConfig,
+    ControllerConfig,
+    NonlinearPlant,
+    StepConfig,
+    numba_threads,
+    prepare,
+    published,
+)
 from hhc.sim.reference import ReferenceLoop, reference_response, reference_response_nonlinear
 from hhc.terrain import Travel, iso8608_profile
 
@@ -90,8 +97,14 @@ def case_a(repeats: int, duration_s: float = DURATION_S) -> dict:
         return control.forced_response(control.feedback(loop, 1), t, ref(t)).outputs
 
     base_s, base_h = _median_time(baseline, max(1, repeats // 4))
-    _, h_ref = reference_response(plant.a, plant.b, plant.c, ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S), duration_s,
-                                  lambda s: float(ref(s)))
+    _, h_ref = reference_response(
+        plant.a,
+        plant.b,
+        plant.c,
+        ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
+        duration_s,
+        lambda s: float(ref(s)),
+    )
     return {
         "hhc_s": hhc_s,
         "baseline_s": base_s,
@@ -103,7 +116,9 @@ def case_a(repeats: int, duration_s: float = DURATION_S) -> dict:
 
 
 # --- case b ---------------------------------------------------------------------------------
-B_ACT = ActuatorConfig(delay_s=DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02)
+B_ACT = ActuatorConfig(
+    delay_s=DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02
+)
 B_DEAD_ZONE_M = 0.01
 B_STEP_M = 0.2  # on top of the set point (machine default 0.2 m)
 MACHINE = MachineParams()
@@ -113,12 +128,22 @@ def _b_ref_fn(set_point_m: float):
     return lambda t: set_point_m + np.where(np.asarray(t) >= STEP_AT_S, B_STEP_M, 0.0)
 
 
-def _b_reference(set_point_m: float, duration_s: float = DURATION_S, reference=None, ground=None, tires=None):
+def _b_reference(
+    set_point_m: float, duration_s: float = DURATION_S, reference=None, ground=None, tires=None
+):
     """Exact-delay method-of-steps reference of the (b) loop (solve_ivp, rtol 1e-10)."""
     loop = ReferenceLoop(
-        kp=KP, ki=KI, dead_zone_m=B_DEAD_ZONE_M, delay_s=DELAY_S, period_s=DT_S, k_hydr=B_ACT.k_hydr_m_s_A,
-        current_limit_a=B_ACT.current_limit_a, velocity_limit_m_s=B_ACT.velocity_limit_m_s,
-        dead_band_a=B_ACT.dead_band_a, valve_omega_rad_s=B_ACT.valve_omega_rad_s, valve_damping=B_ACT.valve_damping,
+        kp=KP,
+        ki=KI,
+        dead_zone_m=B_DEAD_ZONE_M,
+        delay_s=DELAY_S,
+        period_s=DT_S,
+        k_hydr=B_ACT.k_hydr_m_s_A,
+        current_limit_a=B_ACT.current_limit_a,
+        velocity_limit_m_s=B_ACT.velocity_limit_m_s,
+        dead_band_a=B_ACT.dead_band_a,
+        valve_omega_rad_s=B_ACT.valve_omega_rad_s,
+        valve_damping=B_ACT.valve_damping,
     )
     ref = _b_ref_fn(set_point_m)
     reference = reference or (lambda s: float(ref(s)))
@@ -136,7 +161,12 @@ def _b_iosys(x0_plant: np.ndarray):
     ad, bd, cd, dd = dsys.A, dsys.B[:, 0], dsys.C[0], float(dsys.D[0, 0])
     nd = ad.shape[0]
     w, zeta = B_ACT.valve_omega_rad_s, B_ACT.valve_damping
-    kh, ilim, db, vlim = B_ACT.k_hydr_m_s_A, B_ACT.current_limit_a, B_ACT.dead_band_a, B_ACT.velocity_limit_m_s
+    kh, ilim, db, vlim = (
+        B_ACT.k_hydr_m_s_A,
+        B_ACT.current_limit_a,
+        B_ACT.dead_band_a,
+        B_ACT.velocity_limit_m_s,
+    )
     u_plant = np.zeros(7)
     rhs, tip = mb.velocity_rhs_kernel, mb.tip_height_scalar
     ip = 3 + nd  # first plant state
@@ -164,22 +194,33 @@ def _b_iosys(x0_plant: np.ndarray):
         v_delayed = cd @ xd + dd * v
         u_plant[0] = q
         return np.concatenate(
-            ([dxi], ad @ xd + bd * v, [qd, w * w * (v_delayed - q) - 2 * zeta * w * qd], rhs(xp, u_plant, packed))
+            (
+                [dxi],
+                ad @ xd + bd * v,
+                [qd, w * w * (v_delayed - q) - 2 * zeta * w * qd],
+                rhs(xp, u_plant, packed),
+            )
         )
 
     def outfcn(t, x, u, params):
         return np.array([tip(x[ip], x[ip + 1], x[ip + 2], packed)])
 
     x0 = np.concatenate([np.zeros(1 + nd + 2), x0_plant])
-    return control.nlsys(updfcn, outfcn, states=x0.size, inputs=["r"], outputs=["h"], name="b_loop"), x0
+    return control.nlsys(
+        updfcn, outfcn, states=x0.size, inputs=["r"], outputs=["h"], name="b_loop"
+    ), x0
 
 
-def case_b(repeats: int, run_baseline: bool, check_reference: bool = True, duration_s: float = DURATION_S) -> dict:
+def case_b(
+    repeats: int, run_baseline: bool, check_reference: bool = True, duration_s: float = DURATION_S
+) -> dict:
     plant = NonlinearPlant(MACHINE)
     ref = _b_ref_fn(plant.set_point_m)
     step = StepConfig(duration_s=duration_s, dt_s=DT_S)
     ctrl = ControllerConfig.pi(KP, KI, dead_zone_m=B_DEAD_ZONE_M)
-    hhc_s, res = _median_time(lambda: prepare(plant, ctrl, B_ACT, step=step).run(reference_m=ref), repeats)
+    hhc_s, res = _median_time(
+        lambda: prepare(plant, ctrl, B_ACT, step=step).run(reference_m=ref), repeats
+    )
     out = {"hhc_s": hhc_s, "diverged": res.diverged}
     h_ref = _b_reference(plant.set_point_m, duration_s) if check_reference else None
     if h_ref is not None:
@@ -192,7 +233,9 @@ def case_b(repeats: int, run_baseline: bool, check_reference: bool = True, durat
         base_s = time.perf_counter() - t0
         out.update(baseline_s=base_s, ratio=base_s / hhc_s)
         if h_ref is not None:
-            out["baseline_max_dev_m"] = float(np.max(np.abs(np.asarray(resp.outputs).ravel() - h_ref)))
+            out["baseline_max_dev_m"] = float(
+                np.max(np.abs(np.asarray(resp.outputs).ravel() - h_ref))
+            )
     return out
 
 
@@ -206,7 +249,9 @@ def case_c(n_runs: int, check_reference: bool, duration_s: float = DURATION_S) -
     terrain_s = time.perf_counter() - t0
     plant = NonlinearPlant(MACHINE)
     loop = prepare(
-        plant, ControllerConfig.pi(KP, KI, dead_zone_m=B_DEAD_ZONE_M), B_ACT,
+        plant,
+        ControllerConfig.pi(KP, KI, dead_zone_m=B_DEAD_ZONE_M),
+        B_ACT,
         step=StepConfig(duration_s=duration_s, dt_s=DT_S),
     )
     loop.run_batch(terrains[:2], travel)  # warm-up / compile
@@ -225,12 +270,16 @@ def case_c(n_runs: int, check_reference: bool, duration_s: float = DURATION_S) -
         single = loop.run(None, terrains[0], travel)
         g = single
         h_ref = _b_reference(
-            plant.set_point_m, duration_s, reference=lambda s: plant.set_point_m,
+            plant.set_point_m,
+            duration_s,
+            reference=lambda s: plant.set_point_m,
             ground=lambda s: float(terrains[0].elevation_m(travel.positions_m(s)[0])),
             tires=(np.asarray(g.ground_front_m), np.asarray(g.ground_rear_m)),
         )
         out["max_dev_m"] = float(np.max(np.abs(single.h_m - h_ref)))
-        out["run0_matches_batch"] = bool(np.allclose(batch.metrics[0], list(single.metrics.__dict__.values())))
+        out["run0_matches_batch"] = bool(
+            np.allclose(batch.metrics[0], list(single.metrics.__dict__.values()))
+        )
     return out
 
 
@@ -239,7 +288,9 @@ def machine() -> dict:
     return {
         "numba_threads": numba_threads(),
         "cpu_count": os.cpu_count(),
-        "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "usable_cpus": len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else os.cpu_count(),
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
         "python": platform.python_version(),
@@ -258,7 +309,13 @@ def main(argv: list[str] | None = None) -> int:
         "a": case_a(args.repeats),
         "b": case_b(args.repeats, run_baseline=not args.quick, check_reference=not args.quick),
         "c": case_c(100 if args.quick else 1000, check_reference=not args.quick),
-        "settings": {"duration_s": DURATION_S, "dt_s": DT_S, "delay_s": DELAY_S, "kp": KP, "ki": KI},
+        "settings": {
+            "duration_s": DURATION_S,
+            "dt_s": DT_S,
+            "delay_s": DELAY_S,
+            "kp": KP,
+            "ki": KI,
+        },
         "machine": machine(),
     }
     json.dump(result, sys.stdout, indent=2)

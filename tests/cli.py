@@ -19,5 +19,8 @@ def run(capsys, *args):
 
 def cli_subprocess(*args):
     """``hhc ARGS`` in a fresh interpreter (a CompletedProcess with text streams)."""
-    return subprocess.run([sys.executable, "-c", "from hhc.cli import main; main()", *args],
-                          capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-c", "from hhc.cli import main; main()", *args],
+        capture_output=True,
+        text=True,
+    )

@@ -30,14 +30,32 @@ def test_json_poles_and_zeros(limits_json):
 def test_json_cases(limits_json):
     data, _ = limits_json
     cases = {c["name"]: c for c in data["cases"]}
-    assert set(cases) == {"P-0.284-nodelay", "PI-eq30-delay0.3", "PI-eq31-delay0.3", "PI-eq31-nodelay"}
-    keys = {"name", "kp", "ki", "delay_s", "stable", "bandwidth_hz", "bandwidth_3db_hz", "ms",
-            "gain_margin", "phase_margin_deg", "delay_margin_s"}
+    assert set(cases) == {
+        "P-0.284-nodelay",
+        "PI-eq30-delay0.3",
+        "PI-eq31-delay0.3",
+        "PI-eq31-nodelay",
+    }
+    keys = {
+        "name",
+        "kp",
+        "ki",
+        "delay_s",
+        "stable",
+        "bandwidth_hz",
+        "bandwidth_3db_hz",
+        "ms",
+        "gain_margin",
+        "phase_margin_deg",
+        "delay_margin_s",
+    }
     for c in cases.values():
         assert keys <= set(c)
     # Section IV-C: stable, 0.17 Hz within 5 %
     assert cases["PI-eq30-delay0.3"]["stable"] is True
-    assert cases["PI-eq30-delay0.3"]["bandwidth_hz"] == pytest.approx(ref.PI_EQ30_DELAY_BANDWIDTH_HZ, rel=0.05)
+    assert cases["PI-eq30-delay0.3"]["bandwidth_hz"] == pytest.approx(
+        ref.PI_EQ30_DELAY_BANDWIDTH_HZ, rel=0.05
+    )
     assert cases["PI-eq31-delay0.3"]["stable"] is False
     assert cases["PI-eq31-nodelay"]["stable"] is True
     assert cases["PI-eq31-delay0.3"]["delay_margin_s"] is None
@@ -59,7 +77,9 @@ def test_table_output(capsys, tmp_path):
 def test_machine_file_changes_delay(capsys, tmp_path):
     m = tmp_path / "fast-valve.toml"
     m.write_text("delay_s = 0.1\n")
-    code, out, _ = run(capsys, "limits", "--json", "--machine", str(m), "--out", str(tmp_path / "f"))
+    code, out, _ = run(
+        capsys, "limits", "--json", "--machine", str(m), "--out", str(tmp_path / "f")
+    )
     cases = {c["name"]: c for c in json.loads(out)["cases"]}
     # a shorter delay lets the aggressive PI of Eq. (31) be stable (delay margin 0.14 s without delay)
     assert cases["PI-eq31-delay0.1"]["stable"] is True
@@ -102,7 +122,9 @@ def test_machine_command_lists_units(capsys):
 
 
 def test_limits_with_designed_controllers(capsys, tmp_path):
-    code, out, _ = run(capsys, "limits", "--json", "--out", str(tmp_path), "--controllers", "pi-eq30,pi-tuned,lqg")
+    code, out, _ = run(
+        capsys, "limits", "--json", "--out", str(tmp_path), "--controllers", "pi-eq30,pi-tuned,lqg"
+    )
     designs = {d["name"]: d for d in json.loads(out)["designs"]}
     assert all(d["stable"] for d in designs.values())
     # issue 5 acceptance: the tuned PI reaches 1.3 times the bandwidth of Eq. (30) with Ms <= 2

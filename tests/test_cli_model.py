@@ -48,7 +48,9 @@ def test_calibrate_reproduces_default_and_writes_machine(capsys, tmp_path):
 
 
 def test_operating_points(capsys, tmp_path):
-    code, out, _ = run(capsys, "operating-points", "--json", "--heights", "0.1:1.0:4", "--out", str(tmp_path))
+    code, out, _ = run(
+        capsys, "operating-points", "--json", "--heights", "0.1:1.0:4", "--out", str(tmp_path)
+    )
     rows = json.loads(out)["rows"]
     assert [r["height_m"] for r in rows] == pytest.approx([0.1, 0.4, 0.7, 1.0])
     assert all(r["pi_eq30_bandwidth_hz"] > 0 for r in rows)
@@ -57,7 +59,9 @@ def test_operating_points(capsys, tmp_path):
 
 @pytest.mark.parametrize("spec", ["1:0:3", "a:b:c", "0.1:1.0:2.5", "0.1:1.0", "nan:1:3"])
 def test_operating_points_bad_heights(capsys, spec, tmp_path):
-    code, out, err = run(capsys, "operating-points", "--heights", spec, "--out", str(tmp_path / "no"))
+    code, out, err = run(
+        capsys, "operating-points", "--heights", spec, "--out", str(tmp_path / "no")
+    )
     assert code == 2 and "--heights" in err and not (tmp_path / "no").exists()
 
 

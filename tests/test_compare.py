@@ -5,8 +5,8 @@ import json
 import pytest
 
 from hhc.analysis.limits import plant_tf
-from tests.cli import run
 from hhc.controllers.design import DESIGN_NAMES, design_controller
+from tests.cli import run
 
 NOISE = ["--set", "sensor.noise_std_m=0.005", "--set", "sensor.period_s=0.01"]
 
@@ -21,11 +21,32 @@ def test_every_design_is_stable_on_the_nonlinear_model(name):
 
 
 def test_compare_paper_blocks_case3(capsys, tmp_path):
-    code, out, _ = run(capsys, "compare", "paper-blocks", "--controllers", "pi-eq30,pi-tuned,lookahead-sensor",
-                       "--robust-runs", "2", "--no-speed", "--out", str(tmp_path), "--json", *NOISE)
+    code, out, _ = run(
+        capsys,
+        "compare",
+        "paper-blocks",
+        "--controllers",
+        "pi-eq30,pi-tuned,lookahead-sensor",
+        "--robust-runs",
+        "2",
+        "--no-speed",
+        "--out",
+        str(tmp_path),
+        "--json",
+        *NOISE,
+    )
     assert code == 0
     rows = {r["name"]: r for r in json.loads(out)}
-    keys = {"name", "bandwidth_hz", "ms", "rms_error_m", "max_error_m", "strikes", "worst_rms_error_m", "max_speed_m_s"}
+    keys = {
+        "name",
+        "bandwidth_hz",
+        "ms",
+        "rms_error_m",
+        "max_error_m",
+        "strikes",
+        "worst_rms_error_m",
+        "max_speed_m_s",
+    }
     for r in rows.values():
         assert keys <= set(r) and not r["diverged"]
     # issue 5 acceptance: look-ahead with the sensor 3 m ahead >= 5x lower RMS than Eq. (30)
@@ -37,9 +58,13 @@ def test_compare_paper_blocks_case3(capsys, tmp_path):
 
 
 def test_compare_bad_input(capsys, tmp_path):
-    code, _, err = run(capsys, "compare", "paper-blocks", "--controllers", "magic", "--out", str(tmp_path / "x"))
+    code, _, err = run(
+        capsys, "compare", "paper-blocks", "--controllers", "magic", "--out", str(tmp_path / "x")
+    )
     assert code == 2 and "magic" in err and not (tmp_path / "x").exists()
-    code, _, err = run(capsys, "compare", "paper-blocks", "--budget", "0.05:7", "--out", str(tmp_path / "x"))
+    code, _, err = run(
+        capsys, "compare", "paper-blocks", "--budget", "0.05:7", "--out", str(tmp_path / "x")
+    )
     assert code == 2 and "budget" in err
 
 

@@ -41,7 +41,10 @@ def test_equilibrium_residual_and_force_balance(l_c):
 
 
 @settings(max_examples=30, deadline=None)
-@given(l1=st.floats(PARAMS.l_c_min_m, PARAMS.l_c_max_m), l2=st.floats(PARAMS.l_c_min_m, PARAMS.l_c_max_m))
+@given(
+    l1=st.floats(PARAMS.l_c_min_m, PARAMS.l_c_max_m),
+    l2=st.floats(PARAMS.l_c_min_m, PARAMS.l_c_max_m),
+)
 def test_equilibrium_height_monotonic(l1, l2):
     if abs(l1 - l2) < 1e-9:
         return

@@ -15,7 +15,9 @@ from hhc.terrain import TrapezoidBlocks
 DT, V = 0.001, 1.5
 TIME = np.arange(0.0, 20.0, DT)
 X = V * TIME
-BLOCKS = TrapezoidBlocks(height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=1, start_m=5.0)
+BLOCKS = TrapezoidBlocks(
+    height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=1, start_m=5.0
+)
 
 
 def test_median_readings_are_registered_where_they_were_taken():
@@ -66,9 +68,14 @@ def test_hedge_minimizes_the_worst_timing_residual():
 
 # the design delay and the preview's tire ground (no commissioning test, no self-measured
 # ground, one filter): the hedge over the nominal delay's uncertainty alone
-FIELD = {"controller.design": "lookahead-sensor", "duration_s": 60.0, "terrain.length_m": 200.0,
-         "controller.preview.identify_delay": False, "controller.preview.tire_ground": "preview",
-         "controller.preview.body_filter_s": 0.1}
+FIELD = {
+    "controller.design": "lookahead-sensor",
+    "duration_s": 60.0,
+    "terrain.length_m": 200.0,
+    "controller.preview.identify_delay": False,
+    "controller.preview.tire_ground": "preview",
+    "controller.preview.body_filter_s": 0.1,
+}
 
 
 @pytest.mark.parametrize("delay_s, valve_hz", [(0.2, 15.0), (0.4, 5.0)])
@@ -76,16 +83,32 @@ def test_hedged_feedforward_beats_the_unhedged_at_the_delay_extremes(delay_s, va
     # the controller is designed for the nominal 0.3 s; the machine has the extreme delay
     spec, src = load_scenario("field-iso-c")
     name, nominal = spec.case_spec(src, FIELD, None)
-    _, perturbed = spec.case_spec(src, {**FIELD, "actuator.valve": True, "actuator.delay_s": delay_s,
-                                        "machine.valve_bandwidth_hz": valve_hz}, None)
+    _, perturbed = spec.case_spec(
+        src,
+        {
+            **FIELD,
+            "actuator.valve": True,
+            "actuator.delay_s": delay_s,
+            "machine.valve_bandwidth_hz": valve_hz,
+        },
+        None,
+    )
     build = build_case(name, perturbed, src, design_basis=nominal)
     assert build.design.timing_hedge_s == 0.1 and build.design_delay_s == 0.3
     loop = prepare(build.plant, build.controller, build.actuator, build.sensor, build.step)
 
     def rms(b):
-        r = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m,
-                     feedforward_m_s=feedforward_series(b))
+        r = loop.run(
+            _reference(b.spec),
+            b.terrain,
+            b.travel,
+            seed=b.spec.sensor.seed,
+            band_m=b.spec.band_m,
+            feedforward_m_s=feedforward_series(b),
+        )
         return float(np.sqrt(np.mean(r.error_m**2)))
 
-    unhedged = dataclasses.replace(build, design=dataclasses.replace(build.design, timing_hedge_s=0.0))
+    unhedged = dataclasses.replace(
+        build, design=dataclasses.replace(build.design, timing_hedge_s=0.0)
+    )
     assert rms(build) < 0.97 * rms(unhedged)

@@ -19,7 +19,9 @@ def loop(controller, delay):
 
 def test_pi_eq30_delay_bandwidth_is_017_hz():
     # Section IV-C: 0.17 Hz; |S| = 0 dB definition; issue tolerance 5 %
-    assert bandwidth_hz(loop(PI_EQ30, 0.3)) == pytest.approx(ref.PI_EQ30_DELAY_BANDWIDTH_HZ, rel=0.05)
+    assert bandwidth_hz(loop(PI_EQ30, 0.3)) == pytest.approx(
+        ref.PI_EQ30_DELAY_BANDWIDTH_HZ, rel=0.05
+    )
 
 
 def test_pi_eq30_delay_other_quantities():

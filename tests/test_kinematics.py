@@ -32,7 +32,9 @@ def test_linkage_closes(l_c, theta, v):
     link = linkage(l_c, theta, v, PARAMS)
     assert link.closure_m < 1e-9
     # Eq. (1) round trip and Eq. (4)-style bookkeeping: gamma = gamma_0 - beta - theta
-    assert l_c_of_gamma(link.gamma_rad, PARAMS.l_ins_m, PARAMS.l_f_m) == pytest.approx(l_c, abs=1e-12)
+    assert l_c_of_gamma(link.gamma_rad, PARAMS.l_ins_m, PARAMS.l_f_m) == pytest.approx(
+        l_c, abs=1e-12
+    )
     assert link.gamma_rad == pytest.approx(PARAMS.gamma_0_rad - link.beta_rad - theta, abs=1e-12)
     # Eq. (5)-(6): A rotates rigidly with the body
     assert math.hypot(link.x_A_m, link.z_A_m - v) == pytest.approx(PARAMS.l_t1_m, abs=1e-12)

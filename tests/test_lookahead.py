@@ -17,7 +17,9 @@ from hhc.terrain import TrapezoidBlocks
 DT, T, V = 0.001, 0.3, 1.5
 TIME = np.arange(0.0, 20.0, DT)
 X = V * TIME
-BLOCKS = TrapezoidBlocks(height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=1, start_m=5.0)
+BLOCKS = TrapezoidBlocks(
+    height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=1, start_m=5.0
+)
 PERFECT = TerrainSensor(lead_m=3.0, noise_std_m=0.0, outlier_rate=0.0, median_window=1)
 
 
@@ -50,8 +52,22 @@ def test_short_preview_falls_behind():
 
 
 def test_sensor_outliers_rejected_and_seeded():
-    sensor = TerrainSensor(lead_m=2.0, noise_std_m=0.0, outlier_rate=0.1, outlier_height_m=0.15, median_window=7, seed=4)
-    raw = TerrainSensor(lead_m=2.0, noise_std_m=0.0, outlier_rate=0.1, outlier_height_m=0.15, median_window=1, seed=4)
+    sensor = TerrainSensor(
+        lead_m=2.0,
+        noise_std_m=0.0,
+        outlier_rate=0.1,
+        outlier_height_m=0.15,
+        median_window=7,
+        seed=4,
+    )
+    raw = TerrainSensor(
+        lead_m=2.0,
+        noise_std_m=0.0,
+        outlier_rate=0.1,
+        outlier_height_m=0.15,
+        median_window=1,
+        seed=4,
+    )
     t1, x1, z1 = sensor.readings(BLOCKS, TIME, X)
     _, _, z_raw = raw.readings(BLOCKS, TIME, X)
     truth = BLOCKS.elevation_m(x1)

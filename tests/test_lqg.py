@@ -26,7 +26,9 @@ def test_lqr_simulated_cost_matches_riccati():
             u = -design.K @ x
             return np.concatenate([a_cl @ x, [x @ q @ x + u @ r @ u]])
 
-        sol = solve_ivp(rhs, (0.0, 400.0), np.concatenate([x0, [0.0]]), rtol=1e-10, atol=1e-14, method="LSODA")
+        sol = solve_ivp(
+            rhs, (0.0, 400.0), np.concatenate([x0, [0.0]]), rtol=1e-10, atol=1e-14, method="LSODA"
+        )
         assert sol.y[n, -1] == pytest.approx(design.cost(x0), rel=0.01)
 
 

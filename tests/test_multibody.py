@@ -78,15 +78,28 @@ def test_energy_conserved_without_dampers():
     e_eq = energy(eq.state)
     e0 = energy(x0)
     assert e0 - e_eq > 100.0  # a real oscillation
-    sol = solve_ivp(lambda t, x: mb.velocity_rhs_kernel(x, u, packed), (0, 10), x0,
-                    method="DOP853", rtol=1e-10, atol=1e-10, dense_output=False,
-                    t_eval=np.linspace(0, 10, 501))
+    sol = solve_ivp(
+        lambda t, x: mb.velocity_rhs_kernel(x, u, packed),
+        (0, 10),
+        x0,
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-10,
+        dense_output=False,
+        t_eval=np.linspace(0, 10, 501),
+    )
     assert sol.success
     drift = max(abs(energy(x) - e0) for x in sol.y.T)
     assert drift < 1e-3 * (e0 - e_eq)
     # with the dampers the same motion loses energy
-    damped = solve_ivp(lambda t, x: mb.velocity_rhs_kernel(x, u, PACKED), (0, 10), x0,
-                       method="DOP853", rtol=1e-10, atol=1e-10)
+    damped = solve_ivp(
+        lambda t, x: mb.velocity_rhs_kernel(x, u, PACKED),
+        (0, 10),
+        x0,
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-10,
+    )
     assert energy(damped.y[:, -1]) - e_eq < 0.05 * (e0 - e_eq)
 
 
@@ -101,8 +114,15 @@ def test_energy_conserved_force_model_constant_force():
         return mb.energy_kernel(x[:3], x[3:], packed) - eq.F_l_N * x[0]
 
     e0 = energy(x0)
-    sol = solve_ivp(lambda t, x: mb.force_rhs_kernel(x, u, packed), (0, 3), x0,
-                    method="DOP853", rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 3, 301))
+    sol = solve_ivp(
+        lambda t, x: mb.force_rhs_kernel(x, u, packed),
+        (0, 3),
+        x0,
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-12,
+        t_eval=np.linspace(0, 3, 301),
+    )
     e_eq = energy(np.r_[eq.state[:3], 0, 0, 0])
     drift = max(abs(energy(x) - e0) for x in sol.y.T)
     assert drift < 1e-3 * (e0 - e_eq)
@@ -115,8 +135,10 @@ def test_ground_under_tip_only_shifts_height():
     y0 = mb.velocity_output_kernel(eq.state, np.zeros(7), PACKED)
     y1 = mb.velocity_output_kernel(eq.state, u, PACKED)
     assert y1[0] == pytest.approx(y0[0] - 0.05, abs=1e-12)
-    assert np.allclose(mb.velocity_rhs_kernel(eq.state, u, PACKED),
-                       mb.velocity_rhs_kernel(eq.state, np.zeros(7), PACKED))
+    assert np.allclose(
+        mb.velocity_rhs_kernel(eq.state, u, PACKED),
+        mb.velocity_rhs_kernel(eq.state, np.zeros(7), PACKED),
+    )
 
 
 def test_front_bump_lifts_body():

@@ -44,8 +44,11 @@ def test_zero_damping_what_if_moves_both_zero_pairs_only():
     assert np.allclose(z0, z1, rtol=1e-9)
     zetas = -moved.zeros().real / np.abs(moved.zeros())
     assert np.allclose(zetas, 0.4, atol=1e-9)
-    assert np.allclose(sorted(base.poles(), key=lambda p: (p.real, p.imag)),
-                       sorted(moved.poles(), key=lambda p: (p.real, p.imag)), atol=1e-9)
+    assert np.allclose(
+        sorted(base.poles(), key=lambda p: (p.real, p.imag)),
+        sorted(moved.poles(), key=lambda p: (p.real, p.imag)),
+        atol=1e-9,
+    )
     assert abs(moved.num[0][0][0] / moved.den[0][0][0] - 3.5832) < 1e-9
     for bad in (0.0, 1.0, float("nan")):
         with pytest.raises(InputError, match="zero_damping"):

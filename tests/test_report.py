@@ -16,7 +16,15 @@ from tests.cli import run
 
 #: A smaller report than the default (two controllers, two perturbation runs, no speed
 #: search, one sweep) so the test runs in well under a minute; every code path is the same.
-FAST = ["--controllers", "pi-eq30,lookahead-sensor", "--robust-runs", "2", "--no-speed", "--sweep", "delay-v1"]
+FAST = [
+    "--controllers",
+    "pi-eq30,lookahead-sensor",
+    "--robust-runs",
+    "2",
+    "--no-speed",
+    "--sweep",
+    "delay-v1",
+]
 
 
 class _Tables(HTMLParser):
@@ -46,7 +54,9 @@ class _Tables(HTMLParser):
 
     def handle_endtag(self, tag):
         if tag == "td" and self._cell is not None:
-            self.tables[self._table].append((self._cell.get("data-key"), self._cell.get("data-value"), "".join(self._text)))
+            self.tables[self._table].append(
+                (self._cell.get("data-key"), self._cell.get("data-value"), "".join(self._text))
+            )
             self._cell = None
         elif tag == "table":
             self._table = None
@@ -85,7 +95,16 @@ def report(tmp_path_factory):
 
 def test_report_files_and_sections(report):
     html = (report / "report.html").read_text(encoding="utf-8")
-    for section in ("binding", "machine", "modes", "limits", "plots", "experiments", "compare", "whatif"):
+    for section in (
+        "binding",
+        "machine",
+        "modes",
+        "limits",
+        "plots",
+        "experiments",
+        "compare",
+        "whatif",
+    ):
         assert f"id='{section}'" in html
     assert "http://" not in html and "https://" not in html  # nothing fetched: self-contained
     parsed = _Tables()
@@ -113,7 +132,9 @@ def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
     sources = {
         "machine-table": cli_json("machine", "--json"),
         "limits-table": cli_json("limits", "--json", "--out", str(tmp_path / "limits")),
-        "compare-paper-blocks": cli_json("compare", "paper-blocks", *FAST[:5], "--out", str(tmp_path / "cmp"), "--json"),
+        "compare-paper-blocks": cli_json(
+            "compare", "paper-blocks", *FAST[:5], "--out", str(tmp_path / "cmp"), "--json"
+        ),
         "sweep-delay-v1": cli_json("sweep", "delay-v1", "--out", str(tmp_path / "sweep"), "--json"),
     }
     sources["modes-table"] = sources["limits-table"]
@@ -128,10 +149,18 @@ def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
             assert _same(shown, value), (table_id, key, shown, value)
     # and the displayed text is that value, formatted: spot checks against the paper's tables
     limits = {k: text for k, _, text in parsed.tables["limits-table"] if k}
-    i = next(j for j, c in enumerate(sources["limits-table"]["cases"]) if c["name"] == "PI-eq30-delay0.3")
-    assert limits[f"cases.{i}.bandwidth_hz"] == f"{sources['limits-table']['cases'][i]['bandwidth_hz']:.3f}"
+    i = next(
+        j for j, c in enumerate(sources["limits-table"]["cases"]) if c["name"] == "PI-eq30-delay0.3"
+    )
+    assert (
+        limits[f"cases.{i}.bandwidth_hz"]
+        == f"{sources['limits-table']['cases'][i]['bandwidth_hz']:.3f}"
+    )
     blocks = {k: text for k, _, text in parsed.tables["sim-paper-blocks"] if k}
-    assert blocks["cases.2.rms_error_m"] == f"{100 * sources['sim-paper-blocks']['cases'][2]['rms_error_m']:.2f}"
+    assert (
+        blocks["cases.2.rms_error_m"]
+        == f"{100 * sources['sim-paper-blocks']['cases'][2]['rms_error_m']:.2f}"
+    )
 
 
 def test_report_json_parts_are_the_commands_objects(report, capsys):
@@ -141,13 +170,16 @@ def test_report_json_parts_are_the_commands_objects(report, capsys):
     assert data["binding_limit"]["binding"] == "delay"
 
 
-@pytest.mark.parametrize("args, named", [
-    (["--controllers", "magic"], "--controllers magic"),
-    (["--scenario", "paper-bode"], "--scenario paper-bode"),
-    (["--sweep", "no-such-sweep"], "no-such-sweep"),
-    (["--set", "travel.speed_m_s=nan"], "travel.speed_m_s"),
-    (["--budget", "0.05:2"], "coverage"),
-])
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--controllers", "magic"], "--controllers magic"),
+        (["--scenario", "paper-bode"], "--scenario paper-bode"),
+        (["--sweep", "no-such-sweep"], "no-such-sweep"),
+        (["--set", "travel.speed_m_s=nan"], "travel.speed_m_s"),
+        (["--budget", "0.05:2"], "coverage"),
+    ],
+)
 def test_report_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, tmp_path, args, named):
     out = tmp_path / "rep"
     code, _, err = run(capsys, "report", "--out", str(out), *args)
@@ -159,8 +191,10 @@ def test_report_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, tmp_path
 def test_report_machine_file_reaches_every_part(capsys, tmp_path):
     machine = tmp_path / "slow-valve.toml"
     # the inertia about A must exceed m_h l_cgh^2: the two header keys are only valid together
-    machine.write_text('name = "slow valve, light header"\ndelay_s = 0.4\nm_h_kg = 4000.0\nI_h_kg_m2 = 18000.0\n',
-                       encoding="utf-8")
+    machine.write_text(
+        'name = "slow valve, light header"\ndelay_s = 0.4\nm_h_kg = 4000.0\nI_h_kg_m2 = 18000.0\n',
+        encoding="utf-8",
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text("delay_s = nan\n", encoding="utf-8")
     code, _, err = run(capsys, "report", "--machine", str(bad), "--out", str(tmp_path / "x"))
@@ -169,16 +203,32 @@ def test_report_machine_file_reaches_every_part(capsys, tmp_path):
     from hhc.params import load_machine
     from hhc.report import ReportPlan, run_report
 
-    plan = ReportPlan(params=load_machine(machine), controllers=("pi-eq30",), robust_runs=0, speed=False,
-                      sweeps=("delay-v1",))
+    plan = ReportPlan(
+        params=load_machine(machine),
+        controllers=("pi-eq30",),
+        robust_runs=0,
+        speed=False,
+        sweeps=("delay-v1",),
+    )
     rep = run_report(plan, tmp_path / "rep")
     data = rep.to_dict()
     assert data["machine"]["delay_s"] == 0.4 and data["machine"]["m_h_kg"] == 4000.0
-    assert [c["delay_s"] for c in data["limits"]["cases"] if "delay" in c["name"] and "nodelay" not in c["name"]] == [0.4, 0.4]
+    assert [
+        c["delay_s"]
+        for c in data["limits"]["cases"]
+        if "delay" in c["name"] and "nodelay" not in c["name"]
+    ] == [0.4, 0.4]
     assert data["experiments"][2]["cases"][2]["delay_s"] == 0.4  # case 3 takes the machine's delay
     assert data["binding_limit"]["delay_s"] == 0.4
     # a swept key wins over the machine file's
-    assert [r["actuator.delay_s"] for r in data["sweeps"][0]["rows"]] == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+    assert [r["actuator.delay_s"] for r in data["sweeps"][0]["rows"]] == [
+        0.0,
+        0.1,
+        0.2,
+        0.3,
+        0.4,
+        0.5,
+    ]
 
 
 def _chromium():
@@ -199,16 +249,26 @@ def test_report_renders_in_headless_chromium(report):
 
     opts = webdriver.ChromeOptions()
     opts.binary_location = browser
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--disable-dev-shm-usage", "--window-size=1280,900"):
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--disable-dev-shm-usage",
+        "--window-size=1280,900",
+    ):
         opts.add_argument(flag)
     driver = webdriver.Chrome(service=Service(driver_path), options=opts)
     try:
         driver.get((report / "report.html").resolve().as_uri())
         images = driver.execute_script(
             "return Array.from(document.images).map(i => ({ok: i.complete && i.naturalWidth > 0, "
-            "right: i.getBoundingClientRect().right, name: i.dataset.file}))")
+            "right: i.getBoundingClientRect().right, name: i.dataset.file}))"
+        )
         assert len(images) >= 10
         assert all(i["ok"] for i in images), [i["name"] for i in images if not i["ok"]]
         width = driver.execute_script("return document.documentElement.clientWidth")
@@ -217,14 +277,20 @@ def test_report_renders_in_headless_chromium(report):
         wide = driver.execute_script(
             "const w = document.documentElement.clientWidth;"
             "return Array.from(document.querySelectorAll('img, table, p, h1, h2, h3, figure'))"
-            ".filter(e => e.getBoundingClientRect().right > w + 0.5).map(e => e.tagName + ' ' + (e.id || ''))")
+            ".filter(e => e.getBoundingClientRect().right > w + 0.5).map(e => e.tagName + ' ' + (e.id || ''))"
+        )
         assert wide == []
         artifacts = Path(os.environ.get("HHC_ARTIFACTS", "test-artifacts"))
         artifacts.mkdir(parents=True, exist_ok=True)
         height = driver.execute_script("return document.documentElement.scrollHeight")
-        shot = driver.execute_cdp_cmd("Page.captureScreenshot", {
-            "format": "png", "captureBeyondViewport": True,
-            "clip": {"x": 0, "y": 0, "width": width, "height": height, "scale": 1}})
+        shot = driver.execute_cdp_cmd(
+            "Page.captureScreenshot",
+            {
+                "format": "png",
+                "captureBeyondViewport": True,
+                "clip": {"x": 0, "y": 0, "width": width, "height": height, "scale": 1},
+            },
+        )
         path = artifacts / "report-screenshot.png"
         path.write_bytes(base64.b64decode(shot["data"]))
         assert path.stat().st_size > 50_000

@@ -35,8 +35,13 @@ def test_p_control_unstable_band():
     import control
 
     p = published_plant()
-    (lo, hi), = root_locus(p).unstable_gain_intervals
+    ((lo, hi),) = root_locus(p).unstable_gain_intervals
     assert 0.284 < lo < hi < 150.0  # the paper's two gains straddle the band
-    for k, unstable in ((lo * 0.99, False), (lo * 1.01, True), (hi * 0.99, True), (hi * 1.01, False)):
+    for k, unstable in (
+        (lo * 0.99, False),
+        (lo * 1.01, True),
+        (hi * 0.99, True),
+        (hi * 1.01, False),
+    ):
         poles = control.feedback(k * p, 1).poles()
         assert (poles.real.max() > 0) == unstable

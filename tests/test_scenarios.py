@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from tests.cli import cli_subprocess, run
 from hhc.errors import InputError
 from hhc.scenarios import load_scenario, run_scenario, shipped_scenarios
+from tests.cli import cli_subprocess, run
 
 
 def test_shipped_scenarios_are_versioned():
@@ -27,7 +27,13 @@ def test_paper_blocks_three_cases_ordered(capsys):
     cases = {c["name"]: c for c in data["cases"]}
     assert list(cases) == ["case1-testbed-nodelay", "case2-combine-nodelay", "case3-combine-delay"]
     for c in cases.values():
-        assert {"name", "rms_error_m", "max_error_m", "strikes", "peak_cylinder_velocity_m_s"} <= set(c)
+        assert {
+            "name",
+            "rms_error_m",
+            "max_error_m",
+            "strikes",
+            "peak_cylinder_velocity_m_s",
+        } <= set(c)
         assert not c["diverged"]
     rms = [c["rms_error_m"] for c in cases.values()]
     assert rms[0] < rms[1] < rms[2]
@@ -55,7 +61,9 @@ def test_paper_bode_matches_linear_closed_loop():
 
 
 def test_simulate_writes_csv_per_case(tmp_path):
-    proc = cli_subprocess("simulate", "paper-blocks", "--out", str(tmp_path / "o"), "--set", "duration_s=5")
+    proc = cli_subprocess(
+        "simulate", "paper-blocks", "--out", str(tmp_path / "o"), "--set", "duration_s=5"
+    )
     assert proc.returncode == 0, proc.stderr
     import pandas as pd
 
@@ -112,24 +120,44 @@ def test_bad_scenario_files(tmp_path, capsys):
 def test_bad_terrain_csv_exit_2(tmp_path, capsys, csv_text, needle):
     f = tmp_path / "field.csv"
     f.write_text(csv_text)
-    code, out, err = run(capsys, "simulate", "paper-blocks", "--set", 'terrain={kind = "csv", path = "%s"}' % f)
+    code, out, err = run(
+        capsys, "simulate", "paper-blocks", "--set", 'terrain={kind = "csv", path = "%s"}' % f
+    )
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
 
 
 def test_measured_csv_terrain_runs(tmp_path, capsys):
     f = tmp_path / "field.csv"
     x = np.arange(0.0, 60.0, 0.5)
-    f.write_text("distance_cm,elevation_mm\n" + "".join(f"{100 * a},{50 * np.sin(a / 3)}\n" for a in x))
-    code, out, _ = run(capsys, "simulate", "field-iso-c", "--json", "--set", 'terrain={kind = "csv", path = "%s"}' % f,
-                       "--set", "duration_s=20")
+    f.write_text(
+        "distance_cm,elevation_mm\n" + "".join(f"{100 * a},{50 * np.sin(a / 3)}\n" for a in x)
+    )
+    code, out, _ = run(
+        capsys,
+        "simulate",
+        "field-iso-c",
+        "--json",
+        "--set",
+        'terrain={kind = "csv", path = "%s"}' % f,
+        "--set",
+        "duration_s=20",
+    )
     assert code == 0
     assert json.loads(out)["cases"][0]["rms_error_m"] > 0
 
 
 def test_diverged_loop_reported_with_time(capsys):
     # PI of Eq. (31) with the 0.3 s delay is unstable (Section IV-C)
-    code, out, _ = run(capsys, "simulate", "paper-blocks", "--json", "--set", "controller.ki_m_s_per_m_s=1.0",
-                       "--set", "actuator.delay_s=0.3")
+    code, out, _ = run(
+        capsys,
+        "simulate",
+        "paper-blocks",
+        "--json",
+        "--set",
+        "controller.ki_m_s_per_m_s=1.0",
+        "--set",
+        "actuator.delay_s=0.3",
+    )
     case3 = json.loads(out)["cases"][2]
     assert case3["diverged"] is True and 0 < case3["diverged_at_s"] < 33.0
 
@@ -140,7 +168,13 @@ TERRAINS = [
     {"kind": "step", "height_m": 0.1, "at_m": 3.0},
     {"kind": "ramp", "height_m": 0.2, "length_m": 5.0, "start_m": 2.0},
     {"kind": "sine", "amplitude_m": 0.05, "wavelength_m": 4.0},
-    {"kind": "swept-sine", "amplitude_m": 0.03, "start_cycles_m": 0.05, "end_cycles_m": 1.0, "length_m": 20.0},
+    {
+        "kind": "swept-sine",
+        "amplitude_m": 0.03,
+        "start_cycles_m": 0.05,
+        "end_cycles_m": 1.0,
+        "length_m": 20.0,
+    },
     {"kind": "iso8608", "road_class": "D", "length_m": 50.0, "seed": 3},
 ]
 CONTROLLERS = [
@@ -157,7 +191,11 @@ def _contract_run(name, terrain=None, controller=None, seed=0):
     if controller is not None:
         overrides["controller"] = controller
     if name == "paper-bode":
-        overrides = {"sweep.frequencies_hz": [0.5, 1.0], "sweep.settle_min_s": 2.0, "sensor.seed": seed}
+        overrides = {
+            "sweep.frequencies_hz": [0.5, 1.0],
+            "sweep.settle_min_s": 2.0,
+            "sensor.seed": seed,
+        }
     spec, src = load_scenario(name, overrides)
     return run_scenario(spec, src, overrides=overrides)
 

@@ -109,7 +109,9 @@ def test_self_measured_ground_errors_have_the_stated_sizes():
     # (400 000 readings: the std's own relative spread is 0.1 %); the inertial height's
     # error is the accelerometer's noise through G(s): its std matches
     # sqrt(int_0^inf n^2 |G(j 2 pi f)|^2 df) within 10 % (a low-frequency process, 4000 s)
-    sensor = SelfMeasuredGround(height_noise_std_m=0.005, period_s=0.01, accel_noise_m_s2_rt_hz=1e-3, seed=2)
+    sensor = SelfMeasuredGround(
+        height_noise_std_m=0.005, period_s=0.01, accel_noise_m_s2_rt_hz=1e-3, seed=2
+    )
     t = np.arange(0.0, 4000.0, 0.01)
     x = 2.5 * t
     flat = iso8608_profile("A", 10010.0, 1, dx_m=0.5)

@@ -19,11 +19,21 @@ from hhc.controllers.smith import smith_predictor
 from hhc.errors import InputError
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
-from hhc.sim import ActuatorConfig, ControllerConfig, NonlinearPlant, SensorConfig, StepConfig, prepare, published
+from hhc.sim import (
+    ActuatorConfig,
+    ControllerConfig,
+    NonlinearPlant,
+    SensorConfig,
+    StepConfig,
+    prepare,
+    published,
+)
 from hhc.terrain import TrapezoidBlocks, Travel
 
 DELAY = ActuatorConfig(delay_s=paper.DELAY_S)
-BLOCKS = TrapezoidBlocks(height_m=0.1, ramp_length_m=1.0, top_length_m=2.0, spacing_m=8.0, count=2, start_m=4.0)
+BLOCKS = TrapezoidBlocks(
+    height_m=0.1, ramp_length_m=1.0, top_length_m=2.0, spacing_m=8.0, count=2, start_m=4.0
+)
 HEADER_ONLY = Travel(speed_m_s=2.0, header_only=True)
 MACHINE = MachineParams()
 
@@ -39,7 +49,9 @@ def _pi_as_lti(kp: float, ki: float, period_s: float) -> ControllerConfig:
     u = kp e[k] + I[k] and then integrates forward-Euler, I[k+1] = I[k] + ki e[k] T:
     A = 1, B = ki T, C = 1, D = kp with the integral term I (m/s) as the state.
     """
-    return ControllerConfig.lti([[1.0]], [[ki * period_s]], [[1.0]], [[kp]], period_s, name="pi-as-lti")
+    return ControllerConfig.lti(
+        [[1.0]], [[ki * period_s]], [[1.0]], [[kp]], period_s, name="pi-as-lti"
+    )
 
 
 @pytest.mark.parametrize("period_s", [1e-3, 0.01])
@@ -48,7 +60,9 @@ def test_lti_equal_to_the_pi_gives_the_pi_run(period_s):
     kp, ki = paper.EQ30_KP, paper.EQ30_KI
     step = StepConfig(duration_s=12.0)
     kw = dict(reference_m=0.2, terrain=BLOCKS, travel=HEADER_ONLY)
-    pi = prepare(published(), ControllerConfig.pi(kp, ki, period_s=period_s), DELAY, step=step).run(**kw)
+    pi = prepare(published(), ControllerConfig.pi(kp, ki, period_s=period_s), DELAY, step=step).run(
+        **kw
+    )
     lti_cfg = _pi_as_lti(kp, ki, period_s)
     lti = prepare(published(), lti_cfg, DELAY, step=step).run(**kw)
     sys = control.ss([[1.0]], [[ki * period_s]], [[1.0]], [[kp]], dt=period_s, name="pi_ss")
@@ -77,11 +91,15 @@ def test_statespace_controllers_match_the_discrete_closed_loop(lqg, design):
     if design == "lqg":
         sys = lqg.controller
     else:
-        sys = smith_predictor(published_plant(), PID(paper.EQ30_KP, paper.EQ30_KI), paper.DELAY_S, 0.01)
+        sys = smith_predictor(
+            published_plant(), PID(paper.EQ30_KP, paper.EQ30_KI), paper.DELAY_S, 0.01
+        )
     ctrl = ControllerConfig.from_statespace(sys)
     assert ctrl.period_s == 0.01 and ctrl.n_states == sys.nstates and ctrl.name == design
     duration = 20.0
-    res = prepare(published(), ctrl, DELAY, step=StepConfig(duration_s=duration)).run(reference_m=_step)
+    res = prepare(published(), ctrl, DELAY, step=StepConfig(duration_s=duration)).run(
+        reference_m=_step
+    )
     assert not res.diverged
 
     t = np.arange(round(duration / 0.01) + 1) * 0.01
@@ -96,8 +114,13 @@ def test_statespace_controllers_match_the_discrete_closed_loop(lqg, design):
 
 
 def test_lqg_runs_stable_over_blocks(lqg):
-    res = prepare(published(), ControllerConfig.from_statespace(lqg.controller), DELAY,
-                  SensorConfig(noise_std_m=0.002), StepConfig(duration_s=40.0)).run(0.2, BLOCKS, HEADER_ONLY, seed=1)
+    res = prepare(
+        published(),
+        ControllerConfig.from_statespace(lqg.controller),
+        DELAY,
+        SensorConfig(noise_std_m=0.002),
+        StepConfig(duration_s=40.0),
+    ).run(0.2, BLOCKS, HEADER_ONLY, seed=1)
     assert not res.diverged
     assert res.metrics.max_abs_error_m > 0.03  # the blocks are felt
     assert np.max(np.abs(res.error_m[res.t_s > 30.0])) < 0.01  # and settled after them
@@ -120,13 +143,22 @@ def test_feedforward_alone_is_the_plant_response_delayed_by_t():
 
 
 def test_feedforward_is_held_between_controller_samples_and_batched():
-    zero = prepare(published(), ControllerConfig.pi(0.0, 0.0, period_s=0.01), DELAY, step=StepConfig(duration_s=4.0))
+    zero = prepare(
+        published(),
+        ControllerConfig.pi(0.0, 0.0, period_s=0.01),
+        DELAY,
+        step=StepConfig(duration_s=4.0),
+    )
     u_ff = 0.03 * np.cos(3.0 * zero.t_s)
     k = np.arange(u_ff.size)
     held = zero.run(feedforward_m_s=u_ff).l_c_dot_cmd_m_s
     np.testing.assert_allclose(held, u_ff[k - k % 10], rtol=1e-15, atol=1e-18)
-    loop = prepare(published(), ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI, period_s=0.01), DELAY,
-                   step=StepConfig(duration_s=4.0))
+    loop = prepare(
+        published(),
+        ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI, period_s=0.01),
+        DELAY,
+        step=StepConfig(duration_s=4.0),
+    )
     res = loop.run(feedforward_m_s=u_ff)
     batch = loop.run_batch([None, BLOCKS], HEADER_ONLY, reference_m=0.0, feedforwards=[u_ff, None])
     np.testing.assert_allclose(batch.metrics[0], list(res.metrics.__dict__.values()), rtol=1e-12)
@@ -136,7 +168,9 @@ def test_feedforward_is_held_between_controller_samples_and_batched():
 
 def _skyhook(kp: float, c: float, period_s: float) -> ControllerConfig:
     """u = kp e - c w_abs: no states, two inputs (e in m, w_abs in m/s)."""
-    return ControllerConfig.lti(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[kp, -c]], period_s, "skyhook")
+    return ControllerConfig.lti(
+        np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[kp, -c]], period_s, "skyhook"
+    )
 
 
 def _check_w_abs(res, dt_s: float) -> None:
@@ -171,9 +205,20 @@ def test_two_input_skyhook_runs_and_reads_the_tip_velocity(plant):
     else:
         step = StepConfig(duration_s=16.0, dt_s=dt)
         nl = NonlinearPlant(MACHINE)
-        loop = prepare(nl, ctrl, ActuatorConfig.from_machine(MACHINE, delay_s=paper.DELAY_S, valve=True), step=step)
-        one_block = TrapezoidBlocks(height_m=0.1, ramp_length_m=1.0, top_length_m=2.0, count=1, start_m=4.0)
-        args = (nl.set_point_m + 0.05, one_block, Travel.from_machine(MACHINE, 2.0))  # tires on the block too
+        loop = prepare(
+            nl,
+            ctrl,
+            ActuatorConfig.from_machine(MACHINE, delay_s=paper.DELAY_S, valve=True),
+            step=step,
+        )
+        one_block = TrapezoidBlocks(
+            height_m=0.1, ramp_length_m=1.0, top_length_m=2.0, count=1, start_m=4.0
+        )
+        args = (
+            nl.set_point_m + 0.05,
+            one_block,
+            Travel.from_machine(MACHINE, 2.0),
+        )  # tires on the block too
     res = loop.run(*args)
     assert not res.diverged
     assert res.metrics.max_abs_error_m > 0.05  # the terrain is felt
@@ -181,13 +226,20 @@ def test_two_input_skyhook_runs_and_reads_the_tip_velocity(plant):
     _check_w_abs(res, dt)
 
     # noise: same seed same result; the velocity noise is its own stream of the seed
-    noisy = prepare(loop.plant, ctrl, loop.actuator,
-                    SensorConfig(noise_std_m=0.003, velocity_noise_std_m_s=0.01), step)
+    noisy = prepare(
+        loop.plant,
+        ctrl,
+        loop.actuator,
+        SensorConfig(noise_std_m=0.003, velocity_noise_std_m_s=0.01),
+        step,
+    )
     a, b, c = (noisy.run(*args, seed=s) for s in (5, 5, 6))
     np.testing.assert_array_equal(a.h_m, b.h_m)
     np.testing.assert_array_equal(a.w_abs_measured_m_s, b.w_abs_measured_m_s)
     assert np.max(np.abs(a.h_m - c.h_m)) > 0
-    height_only = prepare(loop.plant, ctrl, loop.actuator, SensorConfig(noise_std_m=0.003), step).run(*args, seed=5)
+    height_only = prepare(
+        loop.plant, ctrl, loop.actuator, SensorConfig(noise_std_m=0.003), step
+    ).run(*args, seed=5)
     assert a.h_measured_m[0] - a.h_m[0] == height_only.h_measured_m[0] - height_only.h_m[0]
     assert np.std(a.w_abs_measured_m_s - res.w_abs_measured_m_s) == pytest.approx(0.01, rel=0.1)
     batch = noisy.run_batch([args[1]], args[2], reference_m=args[0], seeds=[5])
@@ -197,10 +249,14 @@ def test_two_input_skyhook_runs_and_reads_the_tip_velocity(plant):
 def test_lti_velocity_is_sampled_like_the_height():
     """Sensor every 10 ms: the measured w_abs is held between samples like the height."""
     step = StepConfig(duration_s=3.0)
-    res = prepare(published(), _skyhook(0.1, 0.05, 0.01), DELAY, SensorConfig(period_s=0.01), step).run(_step)
+    res = prepare(
+        published(), _skyhook(0.1, 0.05, 0.01), DELAY, SensorConfig(period_s=0.01), step
+    ).run(_step)
     k = np.arange(res.t_s.size)
     off = k % 10 != 0
-    np.testing.assert_array_equal(res.w_abs_measured_m_s[off], res.w_abs_measured_m_s[k - k % 10][off])
+    np.testing.assert_array_equal(
+        res.w_abs_measured_m_s[off], res.w_abs_measured_m_s[k - k % 10][off]
+    )
     assert np.ptp(res.w_abs_measured_m_s) > 0
 
 
@@ -228,23 +284,39 @@ def test_bad_lti_matrices_are_refused(a, b, c, d, match):
 def test_bad_lti_settings_and_feedforward_are_refused():
     sys = control.ss([[1.0]], [[1e-4]], [[1.0]], [[0.1]], dt=0.0015)
     with pytest.raises(InputError, match="integer multiple") as info:
-        prepare("published", ControllerConfig.from_statespace(sys), DELAY, step=StepConfig(dt_s=1e-3))
+        prepare(
+            "published", ControllerConfig.from_statespace(sys), DELAY, step=StepConfig(dt_s=1e-3)
+        )
     _one_line(info)
-    for bad in (control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), control.tf([1.0], [1.0, 1.0], dt=0.01)):
+    for bad in (
+        control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]),
+        control.tf([1.0], [1.0, 1.0], dt=0.01),
+    ):
         with pytest.raises(InputError, match="discrete") as info:
             ControllerConfig.from_statespace(bad)
         _one_line(info)
     with pytest.raises(InputError, match="dead_zone_m") as info:
-        ControllerConfig(kind="lti", lti_a=((1.0,),), lti_b=((1.0,),), lti_c=((1.0,),), lti_d=((0.0,),),
-                         period_s=0.01, dead_zone_m=0.05)
+        ControllerConfig(
+            kind="lti",
+            lti_a=((1.0,),),
+            lti_b=((1.0,),),
+            lti_c=((1.0,),),
+            lti_d=((0.0,),),
+            period_s=0.01,
+            dead_zone_m=0.05,
+        )
     _one_line(info)
     with pytest.raises(InputError, match="period_s") as info:
-        ControllerConfig(kind="lti", lti_a=((1.0,),), lti_b=((1.0,),), lti_c=((1.0,),), lti_d=((0.0,),))
+        ControllerConfig(
+            kind="lti", lti_a=((1.0,),), lti_b=((1.0,),), lti_c=((1.0,),), lti_d=((0.0,),)
+        )
     _one_line(info)
     with pytest.raises(InputError, match="kind 'lti'"):
         ControllerConfig(kind="pi", lti_d=((1.0,),))
 
-    loop = prepare("published", ControllerConfig.pi(0.1, 0.01), DELAY, step=StepConfig(duration_s=1.0))
+    loop = prepare(
+        "published", ControllerConfig.pi(0.1, 0.01), DELAY, step=StepConfig(duration_s=1.0)
+    )
     n = loop.step.n_steps + 1
     for ff in (np.zeros(n - 1), np.zeros((n, 1)), np.r_[np.zeros(n - 1), np.nan]):
         with pytest.raises(InputError, match="feedforward_m_s") as info:

@@ -39,9 +39,15 @@ def _step(t, at_s=1.0, height_m=0.1):
 def test_exact_delay_step_matches_method_of_steps():
     plant = published()
     duration = 20.0
-    res = simulate(plant, EQ30, DELAY, step=StepConfig(duration_s=duration, dt_s=1e-3), reference_m=_step)
+    res = simulate(
+        plant, EQ30, DELAY, step=StepConfig(duration_s=duration, dt_s=1e-3), reference_m=_step
+    )
     t, h = reference_response(
-        plant.a, plant.b, plant.c, ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, delay_s=0.3), duration,
+        plant.a,
+        plant.b,
+        plant.c,
+        ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, delay_s=0.3),
+        duration,
         lambda t: float(_step(t)),
     )
     assert not res.diverged
@@ -55,13 +61,28 @@ def test_exact_delay_step_matches_method_of_steps():
 def test_exact_delay_blocks_match_method_of_steps():
     """Header-only block test (Section V): the ground under the header is the disturbance."""
     plant = published()
-    blocks = TrapezoidBlocks(height_m=0.15, ramp_length_m=1.0, top_length_m=2.0, spacing_m=8.0, count=2, start_m=4.0)
+    blocks = TrapezoidBlocks(
+        height_m=0.15, ramp_length_m=1.0, top_length_m=2.0, spacing_m=8.0, count=2, start_m=4.0
+    )
     travel = Travel(speed_m_s=2.0, header_only=True)
     duration = 15.0
-    res = simulate(plant, EQ30, DELAY, step=StepConfig(duration_s=duration), reference_m=0.2, terrain=blocks, travel=travel)
+    res = simulate(
+        plant,
+        EQ30,
+        DELAY,
+        step=StepConfig(duration_s=duration),
+        reference_m=0.2,
+        terrain=blocks,
+        travel=travel,
+    )
     t, h = reference_response(
-        plant.a, plant.b, plant.c, ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI), duration,
-        lambda t: 0.2, lambda t: float(blocks.elevation_m(2.0 * t)),
+        plant.a,
+        plant.b,
+        plant.c,
+        ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI),
+        duration,
+        lambda t: 0.2,
+        lambda t: float(blocks.elevation_m(2.0 * t)),
     )
     assert np.max(np.abs(res.h_m - h)) < TOL_M
     assert np.max(res.ground_m) == pytest.approx(0.15)
@@ -71,15 +92,27 @@ def test_exact_delay_blocks_match_method_of_steps():
 def test_valve_limits_dead_band_match_method_of_steps():
     """Linearized plant with the Eq. (22) valve, current and velocity limits, dead band."""
     plant = linearized()
-    act = ActuatorConfig(delay_s=0.3, valve=True, current_limit_a=1.2, velocity_limit_m_s=0.03, dead_band_a=0.05)
+    act = ActuatorConfig(
+        delay_s=0.3, valve=True, current_limit_a=1.2, velocity_limit_m_s=0.03, dead_band_a=0.05
+    )
     duration = 10.0
     ref = lambda t: _step(t, 0.5, 0.3)  # noqa: E731
     res = simulate(plant, EQ30, act, step=StepConfig(duration_s=duration), reference_m=ref)
     t, h = reference_response(
-        plant.a, plant.b, plant.c,
-        ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, current_limit_a=1.2, velocity_limit_m_s=0.03,
-                      dead_band_a=0.05, valve_omega_rad_s=act.valve_omega_rad_s, valve_damping=0.7),
-        duration, lambda t: float(ref(t)),
+        plant.a,
+        plant.b,
+        plant.c,
+        ReferenceLoop(
+            kp=paper.EQ30_KP,
+            ki=paper.EQ30_KI,
+            current_limit_a=1.2,
+            velocity_limit_m_s=0.03,
+            dead_band_a=0.05,
+            valve_omega_rad_s=act.valve_omega_rad_s,
+            valve_damping=0.7,
+        ),
+        duration,
+        lambda t: float(ref(t)),
     )
     assert np.max(np.abs(res.h_m - h)) < TOL_M
     # the velocity limit is active in this run
@@ -90,7 +123,13 @@ def test_rk4_path_agrees_with_exact_zoh():
     """The RK4 path (where a nonlinear plant plugs in) against the exact discretization."""
     kw = dict(reference_m=_step)
     exact = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=10.0), **kw)
-    rk4 = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=10.0, plant_kind=PLANT_LINEAR_RK4), **kw)
+    rk4 = simulate(
+        "published",
+        EQ30,
+        DELAY,
+        step=StepConfig(duration_s=10.0, plant_kind=PLANT_LINEAR_RK4),
+        **kw,
+    )
     assert np.max(np.abs(exact.h_m - rk4.h_m)) < 1e-8
 
 
@@ -99,14 +138,24 @@ def test_p_dead_zone_settles_without_chattering():
     noisy = SensorConfig(noise_std_m=0.005)
     step = StepConfig(duration_s=30.0)
     ref = lambda t: _step(t, 1.0, 0.3)  # noqa: E731
-    dz = simulate("published", ControllerConfig.p(0.284, dead_zone_m=0.05), DELAY, noisy, step, reference_m=ref, seed=3)
+    dz = simulate(
+        "published",
+        ControllerConfig.p(0.284, dead_zone_m=0.05),
+        DELAY,
+        noisy,
+        step,
+        reference_m=ref,
+        seed=3,
+    )
     settled = dz.t_s >= 15.0
     assert not dz.diverged
     assert np.all(np.abs(dz.error_m[settled]) <= 0.05 + 3 * 0.005)
     assert dz.valve_reversals(after_s=15.0) == 0
     assert np.all(dz.current_a[settled] == 0.0)
     # the same noisy loop without the dead zone chatters: the check above can fail
-    plain = simulate("published", ControllerConfig.p(0.284), DELAY, noisy, step, reference_m=ref, seed=3)
+    plain = simulate(
+        "published", ControllerConfig.p(0.284), DELAY, noisy, step, reference_m=ref, seed=3
+    )
     assert plain.valve_reversals(after_s=15.0) > 100
 
 
@@ -124,7 +173,12 @@ def test_period_not_a_multiple_of_the_step_is_refused(controller, sensor):
 
 
 def test_controller_period_multiple_is_accepted_and_holds_the_command():
-    loop = prepare("published", ControllerConfig.pi(0.1482, 0.018, period_s=0.01), DELAY, step=StepConfig(duration_s=3.0))
+    loop = prepare(
+        "published",
+        ControllerConfig.pi(0.1482, 0.018, period_s=0.01),
+        DELAY,
+        step=StepConfig(duration_s=3.0),
+    )
     res = loop.run(reference_m=_step)
     cmd = res.l_c_dot_cmd_m_s
     k = np.arange(cmd.size)
@@ -135,18 +189,35 @@ def test_controller_period_multiple_is_accepted_and_holds_the_command():
 def test_unstable_loop_is_reported_diverged():
     """PI of Eq. (31) (ki = 1) with the 0.3 s delay is unstable; without delay it is stable."""
     eq31 = ControllerConfig.pi(paper.EQ31_KP, paper.EQ31_KI)
-    res = simulate("published", eq31, DELAY, step=StepConfig(duration_s=60.0, divergence_bound_m=10.0), reference_m=_step)
+    res = simulate(
+        "published",
+        eq31,
+        DELAY,
+        step=StepConfig(duration_s=60.0, divergence_bound_m=10.0),
+        reference_m=_step,
+    )
     assert res.diverged
     assert 1.0 < res.diverged_at_s < 60.0
     assert res.t_s[-1] < res.diverged_at_s
     assert all(np.all(np.isfinite(getattr(res, c))) for c in res.to_dataframe().columns)
-    stable = simulate("published", eq31, ActuatorConfig(delay_s=0.0), step=StepConfig(duration_s=20.0), reference_m=_step)
+    stable = simulate(
+        "published",
+        eq31,
+        ActuatorConfig(delay_s=0.0),
+        step=StepConfig(duration_s=20.0),
+        reference_m=_step,
+    )
     assert not stable.diverged and abs(stable.error_m[-1]) < 1e-4  # settling, 20 s
 
 
 def test_same_seed_same_result_and_batch_matches_single_runs():
-    loop = prepare("published", EQ30, DELAY, SensorConfig(noise_std_m=0.01, period_s=0.01, lowpass_cutoff_hz=2.0),
-                   StepConfig(duration_s=8.0))
+    loop = prepare(
+        "published",
+        EQ30,
+        DELAY,
+        SensorConfig(noise_std_m=0.01, period_s=0.01, lowpass_cutoff_hz=2.0),
+        StepConfig(duration_s=8.0),
+    )
     terrains = [TrapezoidBlocks(height_m=h, count=1, start_m=3.0) for h in (0.1, 0.2, 0.3)]
     travel = Travel(2.0, header_only=True)
     a = loop.run(0.25, terrains[0], travel, seed=7)
@@ -157,14 +228,23 @@ def test_same_seed_same_result_and_batch_matches_single_runs():
     batch = loop.run_batch(terrains, travel, reference_m=0.25, seeds=[7, 1, 2])
     for i, terrain in enumerate(terrains):
         single = loop.run(0.25, terrain, travel, seed=[7, 1, 2][i]).metrics
-        np.testing.assert_allclose(batch.metrics[i], np.array(list(single.__dict__.values()), dtype=float))
+        np.testing.assert_allclose(
+            batch.metrics[i], np.array(list(single.__dict__.values()), dtype=float)
+        )
     assert list(batch.to_dataframe().columns[:2]) == ["rms_error_m", "max_abs_error_m"]
 
 
 def test_ground_strikes_located_in_time_and_distance():
     """A 0.3 m step reaches the header (set 0.2 m above ground) at x = 10 m, t = 10 / 4 s."""
-    res = simulate("published", EQ30, DELAY, step=StepConfig(duration_s=8.0),
-                   reference_m=0.2, terrain=Step(0.3, at_m=10.0), travel=Travel(4.0, header_only=True))
+    res = simulate(
+        "published",
+        EQ30,
+        DELAY,
+        step=StepConfig(duration_s=8.0),
+        reference_m=0.2,
+        terrain=Step(0.3, at_m=10.0),
+        travel=Travel(4.0, header_only=True),
+    )
     strikes = res.strikes
     assert strikes.count == 1 == res.metrics.ground_strikes
     assert strikes.t_s[0] == pytest.approx(2.5, abs=1e-3)
@@ -190,7 +270,13 @@ def test_anti_windup_limits_overshoot_under_velocity_saturation():
     peak = {}
     for aw in ("none", "clamping", "back-calculation"):
         ctrl = ControllerConfig.pi(0.1482, 0.05, anti_windup=aw, tracking_time_s=0.5)
-        res = simulate("published", ctrl, act, step=StepConfig(duration_s=40.0), reference_m=lambda t: _step(t, 1.0, 0.3))
+        res = simulate(
+            "published",
+            ctrl,
+            act,
+            step=StepConfig(duration_s=40.0),
+            reference_m=lambda t: _step(t, 1.0, 0.3),
+        )
         assert np.max(np.abs(res.l_c_dot_m_s)) <= 0.01 + 1e-15
         peak[aw] = res.h_m.max() - 0.3
     assert peak["none"] > 0.1  # windup: a large overshoot
@@ -199,8 +285,17 @@ def test_anti_windup_limits_overshoot_under_velocity_saturation():
 
 def test_sensor_sample_and_hold_and_pid_runs():
     sensor = SensorConfig(period_s=0.01, noise_std_m=0.002, lowpass_cutoff_hz=5.0)
-    pid = ControllerConfig(kind="pid", kp_m_s_per_m=0.1482, ki_m_s_per_m_s=0.018, kd_m_s_per_m_per_s=0.02)
-    res = simulate("published", pid, DELAY, sensor, StepConfig(duration_s=20.0), reference_m=lambda t: _step(t, 1.0, 0.3))
+    pid = ControllerConfig(
+        kind="pid", kp_m_s_per_m=0.1482, ki_m_s_per_m_s=0.018, kd_m_s_per_m_per_s=0.02
+    )
+    res = simulate(
+        "published",
+        pid,
+        DELAY,
+        sensor,
+        StepConfig(duration_s=20.0),
+        reference_m=lambda t: _step(t, 1.0, 0.3),
+    )
     k = np.arange(res.t_s.size)
     held = res.h_measured_m[k % 10 != 0] == res.h_measured_m[k - k % 10][k % 10 != 0]
     assert np.all(held)

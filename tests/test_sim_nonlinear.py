@@ -40,7 +40,10 @@ def test_scalar_kernels_match_the_array_kernels():
         x = PLANT.equilibrium.state + rng.normal(size=5) * np.array([0.05, 0.02, 0.02, 2e3, 2e3])
         u = rng.normal(size=7) * 0.1
         np.testing.assert_allclose(
-            mb.velocity_rhs_scalar(*x, *u[:5], p), mb.velocity_rhs_kernel(x, u, p), rtol=1e-12, atol=1e-9
+            mb.velocity_rhs_scalar(*x, *u[:5], p),
+            mb.velocity_rhs_kernel(x, u, p),
+            rtol=1e-12,
+            atol=1e-9,
         )
         assert mb.tip_height_scalar(x[0], x[1], x[2], p) == pytest.approx(
             mb.velocity_output_kernel(x, u, p)[0] + u[5], abs=1e-14
@@ -69,11 +72,15 @@ def test_small_step_matches_the_linearization(linearization, valve):
     peak = np.max(np.abs(lin.h_m))
     assert peak > 0.01
     assert np.max(np.abs(dev - lin.h_m)) < 0.02 * peak
-    np.testing.assert_allclose(nl.l_c_dot_m_s, lin.l_c_dot_m_s, atol=0.02 * np.max(np.abs(lin.l_c_dot_m_s)))
+    np.testing.assert_allclose(
+        nl.l_c_dot_m_s, lin.l_c_dot_m_s, atol=0.02 * np.max(np.abs(lin.l_c_dot_m_s))
+    )
 
 
 def test_small_blocks_under_the_header_match_the_linearization(linearization):
-    blocks = TrapezoidBlocks(height_m=0.01, ramp_length_m=0.5, top_length_m=1.0, spacing_m=6.0, count=2, start_m=2.0)
+    blocks = TrapezoidBlocks(
+        height_m=0.01, ramp_length_m=0.5, top_length_m=1.0, spacing_m=6.0, count=2, start_m=2.0
+    )
     travel = Travel.from_machine(MACHINE, 2.0, header_only=True)
     step = StepConfig(duration_s=12.0)
     nl = prepare(PLANT, EQ30, DELAY, step=step).run(PLANT.set_point_m, blocks, travel)
@@ -86,12 +93,16 @@ def test_small_blocks_under_the_header_match_the_linearization(linearization):
 
 def test_tire_ground_drives_the_body():
     """A block reaches the front tire at 3.5 s (header lead 3 m, 2 m/s, block at 4 m)."""
-    blocks = TrapezoidBlocks(height_m=0.05, ramp_length_m=0.5, top_length_m=1.0, spacing_m=8.0, count=1, start_m=4.0)
+    blocks = TrapezoidBlocks(
+        height_m=0.05, ramp_length_m=0.5, top_length_m=1.0, spacing_m=8.0, count=1, start_m=4.0
+    )
     step = StepConfig(duration_s=6.0)
     runs = {}
     for header_only in (False, True):
         travel = Travel.from_machine(MACHINE, 2.0, header_only=header_only)
-        open_loop = prepare(PLANT, ControllerConfig.p(0.0), DELAY, step=step).run(None, blocks, travel)
+        open_loop = prepare(PLANT, ControllerConfig.p(0.0), DELAY, step=step).run(
+            None, blocks, travel
+        )
         closed = prepare(PLANT, EQ30, DELAY, step=step).run(None, blocks, travel)
         runs[header_only] = (open_loop, closed)
     still, _ = runs[True]
@@ -99,8 +110,14 @@ def test_tire_ground_drives_the_body():
     # without control the header hangs still unless the tires move the body
     tip_still = still.h_m + still.ground_m
     tip_moving = moving.h_m + moving.ground_m
-    assert np.ptp(still.theta_rad) < 1e-9 and np.ptp(still.heave_m) < 1e-9 and np.ptp(tip_still) < 1e-9
-    assert np.ptp(moving.theta_rad) > 1e-3 and np.ptp(moving.heave_m) > 0.01 and np.ptp(tip_moving) > 0.01
+    assert (
+        np.ptp(still.theta_rad) < 1e-9 and np.ptp(still.heave_m) < 1e-9 and np.ptp(tip_still) < 1e-9
+    )
+    assert (
+        np.ptp(moving.theta_rad) > 1e-3
+        and np.ptp(moving.heave_m) > 0.01
+        and np.ptp(tip_moving) > 0.01
+    )
     # closed loop: identical until the front tire reaches the block, then the body shows up in h
     a, b = runs[False][1], runs[True][1]
     before = a.t_s < 3.5
@@ -111,8 +128,11 @@ def test_tire_ground_drives_the_body():
 
 def test_same_seed_same_result_and_batch_matches_single_runs():
     loop = prepare(
-        PLANT, EQ30, ActuatorConfig.from_machine(MACHINE, valve=True, current_limit_a=1.0),
-        SensorConfig(noise_std_m=0.005), StepConfig(duration_s=5.0),
+        PLANT,
+        EQ30,
+        ActuatorConfig.from_machine(MACHINE, valve=True, current_limit_a=1.0),
+        SensorConfig(noise_std_m=0.005),
+        StepConfig(duration_s=5.0),
     )
     travel = Travel.from_machine(MACHINE, 2.0)
     terrains = [iso8608_profile("C", 20.0, seed=i) for i in range(3)]
@@ -130,7 +150,9 @@ def test_same_seed_same_result_and_batch_matches_single_runs():
 def test_unstable_pi_is_reported_diverged():
     """PI of Eq. (31) with the 0.3 s delay is unstable (closed-loop pole near +0.53)."""
     loop = prepare(
-        PLANT, ControllerConfig.pi(paper.EQ31_KP, paper.EQ31_KI), DELAY,
+        PLANT,
+        ControllerConfig.pi(paper.EQ31_KP, paper.EQ31_KI),
+        DELAY,
         step=StepConfig(duration_s=40.0, divergence_bound_m=1.0),
     )
     res = loop.run(lambda t: PLANT.set_point_m + _step(t))
@@ -143,7 +165,6 @@ def test_unstable_pi_is_reported_diverged():
     assert batch.diverged_at_s[0] == pytest.approx(res.diverged_at_s)
 
 
-
 def test_matches_method_of_steps_with_actuator_nonlinearities_and_tire_ground():
     """Valve, current and velocity limits, dead band, dead zone, blocks under header and tires.
 
@@ -153,10 +174,17 @@ def test_matches_method_of_steps_with_actuator_nonlinearities_and_tire_ground():
     from hhc.sim.reference import ReferenceLoop, reference_response_nonlinear
 
     act = ActuatorConfig.from_machine(
-        MACHINE, delay_s=paper.DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02
+        MACHINE,
+        delay_s=paper.DELAY_S,
+        valve=True,
+        current_limit_a=1.5,
+        velocity_limit_m_s=0.04,
+        dead_band_a=0.02,
     )
     ctrl = ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI, dead_zone_m=0.01, period_s=0.01)
-    blocks = TrapezoidBlocks(height_m=0.1, ramp_length_m=0.5, top_length_m=1.0, spacing_m=8.0, count=1, start_m=4.0)
+    blocks = TrapezoidBlocks(
+        height_m=0.1, ramp_length_m=0.5, top_length_m=1.0, spacing_m=8.0, count=1, start_m=4.0
+    )
     travel = Travel.from_machine(MACHINE, 2.0)
     duration = 6.0
 
@@ -166,12 +194,23 @@ def test_matches_method_of_steps_with_actuator_nonlinearities_and_tire_ground():
     res = prepare(PLANT, ctrl, act, step=StepConfig(duration_s=duration)).run(ref, blocks, travel)
     ground = travel.ground(blocks, np.arange(round(duration / 0.01) + 1) * 0.01)
     loop = ReferenceLoop(
-        kp=paper.EQ30_KP, ki=paper.EQ30_KI, dead_zone_m=0.01, delay_s=paper.DELAY_S, period_s=0.01,
-        k_hydr=act.k_hydr_m_s_A, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02,
-        valve_omega_rad_s=act.valve_omega_rad_s, valve_damping=act.valve_damping,
+        kp=paper.EQ30_KP,
+        ki=paper.EQ30_KI,
+        dead_zone_m=0.01,
+        delay_s=paper.DELAY_S,
+        period_s=0.01,
+        k_hydr=act.k_hydr_m_s_A,
+        current_limit_a=1.5,
+        velocity_limit_m_s=0.04,
+        dead_band_a=0.02,
+        valve_omega_rad_s=act.valve_omega_rad_s,
+        valve_damping=act.valve_damping,
     )
     t, h = reference_response_nonlinear(
-        MACHINE, loop, duration, lambda s: float(ref(s)),
+        MACHINE,
+        loop,
+        duration,
+        lambda s: float(ref(s)),
         ground_m=lambda s: float(blocks.elevation_m(travel.positions_m(s)[0])),
         tire_ground_m=(ground.z_front_m, ground.z_rear_m),
     )

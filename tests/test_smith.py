@@ -21,7 +21,9 @@ def test_perfect_model_gives_delayed_delay_free_response():
     c = PID(0.2, 0.2)
     sp = smith_predictor(p, c, 0.3, TS)
     t_sp = control.feedback(discrete_loop(sp, p, 30), 1)
-    t0 = control.feedback(control.c2d(c.tf(), TS, method="tustin") * control.c2d(control.ss(p), TS), 1)
+    t0 = control.feedback(
+        control.c2d(c.tf(), TS, method="tustin") * control.c2d(control.ss(p), TS), 1
+    )
     f = np.array([0.05, 0.2, 0.5, 1.0, 2.0])
     z = np.exp(2j * np.pi * f * TS)
     # T_smith(z) = T0(z) z^-30 exactly (same discretization), to numerical precision

@@ -8,8 +8,13 @@ from hhc.scenarios import load_scenario, run_scenario
 from hhc.studies.ground_speed import Budget, max_ground_speed, parse_budget
 from hhc.studies.robustness import PERTURBATIONS, perturbation_samples, robustness_study
 
-FAST = {"plant.kind": "published", "travel.header_only": True, "terrain.length_m": 200.0, "duration_s": 40.0,
-        "terrain.road_class": "E"}
+FAST = {
+    "plant.kind": "published",
+    "travel.header_only": True,
+    "terrain.length_m": 200.0,
+    "duration_s": 40.0,
+    "terrain.road_class": "E",
+}
 
 
 def test_budget_parsing():
@@ -47,7 +52,11 @@ def test_robustness_samples_are_seeded_and_physical():
         assert 0.8 * m.k_f_N_m <= s["machine.k_f_N_m"] <= 1.2 * m.k_f_N_m
         # the perturbed header stays physical: I_h about A exceeds its parallel-axis part
         assert s["machine.I_h_kg_m2"] > s["machine.m_h_kg"] * m.l_cgh_m**2
-    assert set(PERTURBATIONS) >= {"machine.m_h_kg", "actuator.delay_s", "machine.valve_bandwidth_hz"}
+    assert set(PERTURBATIONS) >= {
+        "machine.m_h_kg",
+        "actuator.delay_s",
+        "machine.valve_bandwidth_hz",
+    }
 
 
 def test_robustness_study_reports_nominal_median_worst():

@@ -67,14 +67,22 @@ def _plan(tmp_path: Path, text: str, name: str = "sweep.toml"):
 
 
 def _cli(*args: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", _CLI, *args], capture_output=True, text=True, timeout=120, **kw)
+    return subprocess.run(
+        [sys.executable, "-c", _CLI, *args], capture_output=True, text=True, timeout=120, **kw
+    )
 
 
 def test_grid_sweep_table_and_files(tmp_path):
     plan = _plan(tmp_path, GRID)
     run = run_sweep(plan, tmp_path / "out", workers=2)
     t = run.table
-    assert list(t.columns) == ["point", "actuator.delay_s", "machine.m_h_kg", *LIMIT_METRICS, *RUN_METRICS]
+    assert list(t.columns) == [
+        "point",
+        "actuator.delay_s",
+        "machine.m_h_kg",
+        *LIMIT_METRICS,
+        *RUN_METRICS,
+    ]
     assert t["point"].tolist() == [0, 1, 2, 3]
     # the first parameter varies slowest
     assert t["actuator.delay_s"].tolist() == [0.1, 0.1, 0.3, 0.3]
@@ -113,8 +121,22 @@ def test_sweep_killed_and_restarted_gives_the_same_table(tmp_path):
     n = 40
     (tmp_path / "rand.toml").write_text(RANDOM.format(n=n), encoding="utf-8")
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", _CLI, "sweep", str(tmp_path / "rand.toml"), "--out", str(out),
-                             "--workers", "1", "--json"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            _CLI,
+            "sweep",
+            str(tmp_path / "rand.toml"),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--json",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     csv_path = out / "rand.csv"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
@@ -141,8 +163,9 @@ def test_local_and_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     plan = _plan(tmp_path, GRID)
     local = run_sweep(plan, tmp_path / "local", workers=1).table
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         on_dask = run_sweep(plan, tmp_path / "dask", scheduler=cluster.scheduler_address).table
     pdt.assert_frame_equal(on_dask, local)
 
@@ -151,8 +174,14 @@ BAD = {
     "unknown path": ('path = "actuator.delai_s"\nvalues = [0.1]', "actuator.delai_s"),
     "unknown machine key": ('path = "machine.m_hh_kg"\nvalues = [5000.0]', "m_hh_kg"),
     "empty values": ('path = "actuator.delay_s"\nvalues = []', "parameters.0.values"),
-    "count 0": ('path = "actuator.delay_s"\nstart = 0.0\nstop = 0.5\ncount = 0', "parameters.0.count"),
-    "NaN bound": ('path = "actuator.delay_s"\nstart = nan\nstop = 0.5\ncount = 3', "parameters.0.start"),
+    "count 0": (
+        'path = "actuator.delay_s"\nstart = 0.0\nstop = 0.5\ncount = 0',
+        "parameters.0.count",
+    ),
+    "NaN bound": (
+        'path = "actuator.delay_s"\nstart = nan\nstop = 0.5\ncount = 3',
+        "parameters.0.start",
+    ),
     "inf value": ('path = "actuator.delay_s"\nvalues = [0.1, inf]', "parameters.0.values.1"),
     "bad value": ('path = "actuator.delay_s"\nvalues = [-0.1]', "actuator.delay_s"),
 }
@@ -173,14 +202,19 @@ def test_bad_grid_input_is_one_line_exit_2_and_writes_nothing(tmp_path, case):
         assert not out.exists()
 
 
-@pytest.mark.parametrize("ranges, named", [
-    ("low = 0.4\nhigh = 0.4", "parameters.0.high"),
-    ("low = 0.1\nhigh = inf", "parameters.0.high"),
-    ("values = [0.1]", "parameters.0"),
-])
+@pytest.mark.parametrize(
+    "ranges, named",
+    [
+        ("low = 0.4\nhigh = 0.4", "parameters.0.high"),
+        ("low = 0.1\nhigh = inf", "parameters.0.high"),
+        ("values = [0.1]", "parameters.0"),
+    ],
+)
 def test_bad_random_input(tmp_path, ranges, named):
-    text = f'name = "bad"\nscenario = "paper-blocks"\nmode = "random"\nn_samples = 3\nseed = 1\n' \
-           f'[[parameters]]\npath = "actuator.delay_s"\n{ranges}\n'
+    text = (
+        f'name = "bad"\nscenario = "paper-blocks"\nmode = "random"\nn_samples = 3\nseed = 1\n'
+        f'[[parameters]]\npath = "actuator.delay_s"\n{ranges}\n'
+    )
     with pytest.raises(InputError, match=named.replace(".", r"\.")):
         _plan(tmp_path, text)
 
@@ -188,7 +222,9 @@ def test_bad_random_input(tmp_path, ranges, named):
 def test_resume_refuses_another_sweeps_table(tmp_path):
     plan = _plan(tmp_path, GRID)
     run_sweep(plan, tmp_path / "out", workers=1, max_points=1)
-    other = _plan(tmp_path, GRID.replace("values = [0.1, 0.3]", "values = [0.2, 0.3]"), "other.toml")
+    other = _plan(
+        tmp_path, GRID.replace("values = [0.1, 0.3]", "values = [0.2, 0.3]"), "other.toml"
+    )
     with pytest.raises(InputError, match="other parameter values"):
         run_sweep(other, tmp_path / "out", workers=1)
 
@@ -205,9 +241,12 @@ def test_two_limits_sweep_sets_the_published_plant_and_its_zero_damping(tmp_path
     plan = plan_sweep(*load_sweep("two-limits-v1"))
     assert plan.fixed_overrides == {"plant.kind": "published", "controller.design": "pi-tuned"}
     assert len(plan.points) == 24
-    small = GRID.replace('controller = "pi-eq30"', 'controller = "pi-tuned"\nset = { "plant.kind" = "published" }') \
-        .replace('path = "machine.m_h_kg"\nstart = 4000.0\nstop = 5000.0\ncount = 2',
-                 'path = "plant.zero_damping"\nvalues = [0.09, 0.2]')
+    small = GRID.replace(
+        'controller = "pi-eq30"', 'controller = "pi-tuned"\nset = { "plant.kind" = "published" }'
+    ).replace(
+        'path = "machine.m_h_kg"\nstart = 4000.0\nstop = 5000.0\ncount = 2',
+        'path = "plant.zero_damping"\nvalues = [0.09, 0.2]',
+    )
     run = run_sweep(_plan(tmp_path, small), tmp_path / "out", workers=1)
     t = run.table
     assert t["stable"].all()
@@ -215,16 +254,23 @@ def test_two_limits_sweep_sets_the_published_plant_and_its_zero_damping(tmp_path
     assert (t["ms"] <= 2.0 + 1e-3).all()
     # a what-if changes the loop: the tuned bandwidths differ between the zero dampings
     at = t.set_index(["actuator.delay_s", "plant.zero_damping"])
-    assert abs(at.loc[(0.3, 0.2), "bandwidth_3db_hz"] - at.loc[(0.3, 0.09), "bandwidth_3db_hz"]) > 1e-3
+    assert (
+        abs(at.loc[(0.3, 0.2), "bandwidth_3db_hz"] - at.loc[(0.3, 0.09), "bandwidth_3db_hz"]) > 1e-3
+    )
 
 
-@pytest.mark.parametrize("body, named", [
-    ('set = { "plant.kind" = "nonlinar" }', "'nonlinar': expected one of"),
-    ('set = { "actuator.delay_s" = 0.2 }', "set.actuator.delay_s"),
-    ('set = { "plant.zero_damping" = 0.3 }', "plant.zero_damping"),
-])
+@pytest.mark.parametrize(
+    "body, named",
+    [
+        ('set = { "plant.kind" = "nonlinar" }', "'nonlinar': expected one of"),
+        ('set = { "actuator.delay_s" = 0.2 }', "set.actuator.delay_s"),
+        ('set = { "plant.zero_damping" = 0.3 }', "plant.zero_damping"),
+    ],
+)
 def test_bad_set_table(tmp_path, body, named):
-    text = f'name = "bad"\nscenario = "paper-blocks"\ncase = "case3-combine-delay"\n{body}\n' \
-           '[[parameters]]\npath = "actuator.delay_s"\nvalues = [0.1]\n'
+    text = (
+        f'name = "bad"\nscenario = "paper-blocks"\ncase = "case3-combine-delay"\n{body}\n'
+        '[[parameters]]\npath = "actuator.delay_s"\nvalues = [0.1]\n'
+    )
     with pytest.raises(InputError, match=named.replace(".", r"\.")):
         _plan(tmp_path, text)

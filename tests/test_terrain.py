@@ -61,7 +61,9 @@ def test_csv_reads_units_and_rejects_bad_input(tmp_path):
     path.write_text("distance_mm,elevation_mm,note\n0,0,a\n1000,50,b\n2000,20,c\n")
     prof = read_terrain_csv(path)
     assert prof.elevation_m(1.5) == pytest.approx(0.035)
-    plain = read_terrain_csv(io.StringIO("distance,elevation\n0,0\n1,0.1\n"), distance_unit="m", elevation_unit="m")
+    plain = read_terrain_csv(
+        io.StringIO("distance,elevation\n0,0\n1,0.1\n"), distance_unit="m", elevation_unit="m"
+    )
     assert plain.elevation_m(0.5) == pytest.approx(0.05)
     bad = {
         "distance_m,elevation_m\n0,0\n1,0.1\n1,0.2\n": "strictly increasing",
@@ -93,7 +95,9 @@ def test_travel_header_then_front_then_rear_tire():
 
 
 def test_trapezoid_blocks_geometry():
-    blocks = TrapezoidBlocks(height_m=0.2, ramp_length_m=1.0, top_length_m=2.0, spacing_m=10.0, count=3, start_m=5.0)
+    blocks = TrapezoidBlocks(
+        height_m=0.2, ramp_length_m=1.0, top_length_m=2.0, spacing_m=10.0, count=3, start_m=5.0
+    )
     x = np.array([4.9, 5.5, 6.0, 7.5, 8.5, 9.1, 15.5, 25.5, 35.5])
     np.testing.assert_allclose(blocks.elevation_m(x), [0, 0.1, 0.2, 0.2, 0.1, 0, 0.1, 0.1, 0])
     assert blocks.end_m == pytest.approx(29.0)
@@ -103,7 +107,12 @@ def test_trapezoid_blocks_geometry():
 
 def test_shapes_are_vectorized_and_zero_before_start():
     x = np.linspace(-5, 50, 1001)
-    for terrain in (Step(0.1, 2.0), Ramp(0.2, 4.0, 1.0), Sine(0.05, 5.0, 1.0), SweptSine(0.05, 0.1, 1.0, 30.0, 1.0)):
+    for terrain in (
+        Step(0.1, 2.0),
+        Ramp(0.2, 4.0, 1.0),
+        Sine(0.05, 5.0, 1.0),
+        SweptSine(0.05, 0.1, 1.0, 30.0, 1.0),
+    ):
         z = terrain.elevation_m(x)
         assert z.shape == x.shape and np.all(np.isfinite(z))
         assert np.all(z[x < 0] == 0.0)

@@ -18,7 +18,12 @@ class InputError(ValueError):
 
 
 def check_number(
-    name: str, value: object, *, low: float | None = None, strict: bool = False, allow_inf: bool = False
+    name: str,
+    value: object,
+    *,
+    low: float | None = None,
+    strict: bool = False,
+    allow_inf: bool = False,
 ) -> None:
     """Refuse ``value`` unless it is a real number (not NaN; finite unless ``allow_inf``)
     above ``low`` (``strict``: > low, else >= low), with a one-line :class:`InputError`."""
@@ -28,4 +33,6 @@ def check_number(
         ok = value > low if strict else value >= low
     if not ok:
         bound = f" {'>' if strict else '>='} {low:g}" if low is not None else ""
-        raise InputError(f"{name} = {value!r}: expected a {'' if allow_inf else 'finite '}number{bound}")
+        raise InputError(
+            f"{name} = {value!r}: expected a {'' if allow_inf else 'finite '}number{bound}"
+        )

@@ -73,24 +73,37 @@ class BindingLimit:
         """A few sentences for the report, every number from the fields."""
         z = self.best_zero_damping
         nd_best = max(self.no_delay_damped_zeros_hz, key=self.no_delay_damped_zeros_hz.get)
-        head = ("the transport delay" if self.binding == "delay"
-                else "the lightly damped, non-collocated zeros of the mechanics")
-        text = (f"The binding limit for this machine is {head}. A PI tuned for the widest band under "
-                f"Ms <= 2 reaches {self.bandwidth_hz:.3f} Hz (|S| = 0 dB) with the {self.delay_s:g} s delay. "
-                f"Without the delay it would reach {self.no_delay_hz:.3f} Hz ({self.delay_gain:.2f}x); "
-                f"with the delay kept, damping the zeros (best: damping ratio {z:g}) gives at most "
-                f"{self.damped_zeros_hz[z]:.3f} Hz ({self.zeros_gain:.2f}x).")
+        head = (
+            "the transport delay"
+            if self.binding == "delay"
+            else "the lightly damped, non-collocated zeros of the mechanics"
+        )
+        text = (
+            f"The binding limit for this machine is {head}. A PI tuned for the widest band under "
+            f"Ms <= 2 reaches {self.bandwidth_hz:.3f} Hz (|S| = 0 dB) with the {self.delay_s:g} s delay. "
+            f"Without the delay it would reach {self.no_delay_hz:.3f} Hz ({self.delay_gain:.2f}x); "
+            f"with the delay kept, damping the zeros (best: damping ratio {z:g}) gives at most "
+            f"{self.damped_zeros_hz[z]:.3f} Hz ({self.zeros_gain:.2f}x)."
+        )
         if self.binding == "delay":
-            text += (f" Once the delay is gone the zeros take over: damping them to {nd_best:g} raises "
-                     f"{self.no_delay_hz:.3f} Hz to {self.no_delay_damped_zeros_hz[nd_best]:.3f} Hz.")
+            text += (
+                f" Once the delay is gone the zeros take over: damping them to {nd_best:g} raises "
+                f"{self.no_delay_hz:.3f} Hz to {self.no_delay_damped_zeros_hz[nd_best]:.3f} Hz."
+            )
         return text
 
     def to_dict(self) -> dict:
-        return {"delay_s": self.delay_s, "binding": self.binding, "bandwidth_hz": self.bandwidth_hz,
-                "no_delay_hz": self.no_delay_hz,
-                "damped_zeros_hz": {f"{k:g}": v for k, v in self.damped_zeros_hz.items()},
-                "no_delay_damped_zeros_hz": {f"{k:g}": v for k, v in self.no_delay_damped_zeros_hz.items()},
-                "statement": self.statement()}
+        return {
+            "delay_s": self.delay_s,
+            "binding": self.binding,
+            "bandwidth_hz": self.bandwidth_hz,
+            "no_delay_hz": self.no_delay_hz,
+            "damped_zeros_hz": {f"{k:g}": v for k, v in self.damped_zeros_hz.items()},
+            "no_delay_damped_zeros_hz": {
+                f"{k:g}": v for k, v in self.no_delay_damped_zeros_hz.items()
+            },
+            "statement": self.statement(),
+        }
 
 
 def _tuned_bandwidth_hz(plant: control.TransferFunction, delay_s: float) -> float:
@@ -101,12 +114,17 @@ def _tuned_bandwidth_hz(plant: control.TransferFunction, delay_s: float) -> floa
         return 0.0
 
 
-def binding_limit(plant: control.TransferFunction, delay_s: float,
-                  zero_dampings: tuple[float, ...] = WHAT_IF_ZERO_DAMPINGS) -> BindingLimit:
+def binding_limit(
+    plant: control.TransferFunction,
+    delay_s: float,
+    zero_dampings: tuple[float, ...] = WHAT_IF_ZERO_DAMPINGS,
+) -> BindingLimit:
     """Tune a PI on ``plant`` (cylinder velocity -> height) as it is, without the delay,
     with damped zeros and with both (see the module docstring)."""
     if delay_s <= 0:
-        raise ValueError(f"delay_s = {delay_s!r}: expected a delay > 0 s (there is nothing to remove)")
+        raise ValueError(
+            f"delay_s = {delay_s!r}: expected a delay > 0 s (there is nothing to remove)"
+        )
     damped = {z: zeros_damped(plant, z) for z in zero_dampings}
     return BindingLimit(
         delay_s=float(delay_s),

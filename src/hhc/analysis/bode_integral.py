@@ -49,16 +49,25 @@ def _theory(loop: DelayedTF) -> float:
     return total
 
 
-def bode_sensitivity_integral(loop: DelayedTF, omega_max_rad_s: float | None = None) -> BodeIntegral:
+def bode_sensitivity_integral(
+    loop: DelayedTF, omega_max_rad_s: float | None = None
+) -> BodeIntegral:
     """Integrate ln|S(j omega)| numerically and compare with the theorem (stable loops)."""
     roots = np.concatenate([loop.poles(), loop.zeros()])
     scale = max(np.abs(roots).max(initial=1.0), 1.0)
     w_max = omega_max_rad_s or 200.0 * scale
     period = 2 * np.pi / loop.delay_s if loop.delay_s > 0 else scale
-    edges = np.unique(np.concatenate([
-        [0.0], np.geomspace(1e-6, 1.0, 30), np.abs(roots[np.abs(roots) > 1e-9]),
-        np.arange(1.0, w_max, min(period, scale) / 4.0), [w_max],
-    ]))
+    edges = np.unique(
+        np.concatenate(
+            [
+                [0.0],
+                np.geomspace(1e-6, 1.0, 30),
+                np.abs(roots[np.abs(roots) > 1e-9]),
+                np.arange(1.0, w_max, min(period, scale) / 4.0),
+                [w_max],
+            ]
+        )
+    )
     edges = edges[edges <= w_max]
 
     def log_s(w: np.ndarray) -> np.ndarray:

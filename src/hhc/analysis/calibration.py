@@ -93,14 +93,25 @@ def _mode_residuals(label: str, model_roots, target_roots) -> list[Residual]:
     for k, (m, t) in enumerate(zip(mod, tgt), start=1):
         fm, ft = abs(m) / (2 * np.pi), abs(t) / (2 * np.pi)
         zm, zt = -m.real / abs(m), -t.real / abs(t)
-        out.append(Residual(f"{label} {k} frequency (Hz)", ft, fm, fm / ft - 1,
-                            TOLERANCES["freq_rel"], "relative"))
-        out.append(Residual(f"{label} {k} damping", zt, zm, zm - zt,
-                            TOLERANCES["damping_abs"], "absolute"))
+        out.append(
+            Residual(
+                f"{label} {k} frequency (Hz)",
+                ft,
+                fm,
+                fm / ft - 1,
+                TOLERANCES["freq_rel"],
+                "relative",
+            )
+        )
+        out.append(
+            Residual(f"{label} {k} damping", zt, zm, zm - zt, TOLERANCES["damping_abs"], "absolute")
+        )
     return out
 
 
-def calibration_report(params: MachineParams | None = None, height_m: float | None = None) -> list[Residual]:
+def calibration_report(
+    params: MachineParams | None = None, height_m: float | None = None
+) -> list[Residual]:
     """Residuals of the linearization at ``height_m`` (default ``h_set_m``) against Eq. (20).
 
     Rows: two pole pairs and two zero pairs (frequency, relative error; damping, absolute
@@ -111,12 +122,28 @@ def calibration_report(params: MachineParams | None = None, height_m: float | No
     lin = linearize(height_m, params, actuator="velocity")
     rows = _mode_residuals("pole", lin.poles, paper.EQ20_POLES)
     rows += _mode_residuals("zero", lin.zeros, paper.EQ20_ZEROS)
-    rows.append(Residual("high-frequency gain", paper.EQ20_GAIN, lin.hf_gain,
-                         lin.hf_gain / paper.EQ20_GAIN - 1, TOLERANCES["hf_gain_rel"], "relative"))
+    rows.append(
+        Residual(
+            "high-frequency gain",
+            paper.EQ20_GAIN,
+            lin.hf_gain,
+            lin.hf_gain / paper.EQ20_GAIN - 1,
+            TOLERANCES["hf_gain_rel"],
+            "relative",
+        )
+    )
     lf_model = lin.lf_gain
     lf_eq20 = _low_frequency_gain(paper.EQ20_ZEROS, paper.EQ20_POLES, paper.EQ20_GAIN)
-    rows.append(Residual("low-frequency gain of s P(s) (not fitted)", lf_eq20, lf_model,
-                         lf_model / lf_eq20 - 1, float("inf"), "relative"))
+    rows.append(
+        Residual(
+            "low-frequency gain of s P(s) (not fitted)",
+            lf_eq20,
+            lf_model,
+            lf_model / lf_eq20 - 1,
+            float("inf"),
+            "relative",
+        )
+    )
     return rows
 
 
@@ -205,8 +232,9 @@ def calibrate(
         except Exception:  # unreachable set point or invalid geometry: steer away
             return np.full(9, 1e3)
 
-    sol = least_squares(fun, np.array([free[n] for n in names]), x_scale=0.1,
-                        xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    sol = least_squares(
+        fun, np.array([free[n] for n in names]), x_scale=0.1, xtol=1e-12, ftol=1e-12, gtol=1e-12
+    )
     values = {n: float(v) for n, v in zip(names, sol.x)}
     params = replace(start, **values)
     try:
@@ -215,11 +243,14 @@ def calibrate(
         params = replace(wide, **values)
         residuals = calibration_report(params, height_m)
     ok = bool(sol.success) and all(r.ok for r in residuals)
-    return CalibrationResult(params=params, values=values, residuals=residuals,
-                             cost=float(sol.cost), success=ok)
+    return CalibrationResult(
+        params=params, values=values, residuals=residuals, cost=float(sol.cost), success=ok
+    )
 
 
-def table_ii_comparison(params: MachineParams | None = None, height_m: float | None = None) -> list[dict[str, object]]:
+def table_ii_comparison(
+    params: MachineParams | None = None, height_m: float | None = None
+) -> list[dict[str, object]]:
     """Table II next to the model's equilibrium at ``height_m`` (default ``h_set_m``).
 
     Table II is not self-consistent (seed notes), so this reports rather than fits: one row

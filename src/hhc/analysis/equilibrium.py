@@ -106,9 +106,7 @@ def equilibrium_at_length(l_c_m: float, params: MachineParams | None = None) -> 
     params = params or MachineParams()
     lo, hi = _stroke(params)
     if not lo <= l_c_m <= hi:
-        raise InputError(
-            f"cylinder length {l_c_m:.6g} m outside the stroke [{lo:.6g}, {hi:.6g}] m"
-        )
+        raise InputError(f"cylinder length {l_c_m:.6g} m outside the stroke [{lo:.6g}, {hi:.6g}] m")
     packed = mb.pack_params(params)
     weight = params.total_mass_kg * params.g_m_s2
     z, res = _solve_body(float(l_c_m), packed, weight)

@@ -135,8 +135,12 @@ def peak_sensitivity(loop: DelayedTF) -> tuple[float, float]:
     i = int(np.argmax(mag))
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]
     if hi > lo:
-        res = minimize_scalar(lambda x: -_abs_s(loop, x)[0], bounds=(lo, hi), method="bounded",
-                              options={"xatol": 1e-10 * hi})
+        res = minimize_scalar(
+            lambda x: -_abs_s(loop, x)[0],
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-10 * hi},
+        )
         if -res.fun > mag[i]:
             return float(-res.fun), float(res.x / (2 * np.pi))
     return float(mag[i]), float(w[i] / (2 * np.pi))

@@ -50,7 +50,9 @@ PlantKind = Literal["published", "linearized", "nonlinear"]
 PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear")
 
 
-def plant_tf(kind: str = "published", params: MachineParams | None = None) -> control.TransferFunction:
+def plant_tf(
+    kind: str = "published", params: MachineParams | None = None
+) -> control.TransferFunction:
     """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
 
     ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
@@ -67,7 +69,9 @@ def plant_tf(kind: str = "published", params: MachineParams | None = None) -> co
             from hhc.analysis.linearize import nonlinear_plant
 
             full = control.tf(nonlinear_plant(params))
-        return control.tf(control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h")
+        return control.tf(
+            control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h"
+        )
     raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
 
 
@@ -187,13 +191,19 @@ def paper_cases(params: MachineParams) -> list[LimitsCase]:
             "P-0.284-nodelay",
             PID(paper.FIG10_KP[0]),
             0.0,
-            {"bandwidth_hz": f"~{paper.TEXT_P_BANDWIDTH_HZ} (read off Fig. 11)", "stable": "yes (Fig. 10)"},
+            {
+                "bandwidth_hz": f"~{paper.TEXT_P_BANDWIDTH_HZ} (read off Fig. 11)",
+                "stable": "yes (Fig. 10)",
+            },
         ),
         LimitsCase(
             f"PI-eq30-delay{t:g}",
             PI_EQ30,
             t,
-            {"bandwidth_hz": f"{paper.TEXT_PI_DELAY_BANDWIDTH_HZ} (Sec. IV-C, Fig. 12)", "stable": "yes (case 3 of Fig. 15)"},
+            {
+                "bandwidth_hz": f"{paper.TEXT_PI_DELAY_BANDWIDTH_HZ} (Sec. IV-C, Fig. 12)",
+                "stable": "yes (case 3 of Fig. 15)",
+            },
         ),
         LimitsCase(
             f"PI-eq31-delay{t:g}",
@@ -253,20 +263,72 @@ class LimitsStudy:
                         "|s|/2pi, -Re(s)/|s|",
                     )
                 )
-        rows.append(("high-frequency gain", f"{self.hf_gain:.4f}", f"{paper.EQ20_GAIN} (Eq. 20)", "lim s P(s), s -> inf"))
-        intervals = ", ".join(f"{a:.3g} to {b:.3g}" for a, b in self.root_locus.unstable_gain_intervals) or "none"
-        rows.append(("P control, no delay: unstable kp", intervals, "not stated (Fig. 10)", "kp with an RHP root of 1 + kp P"))
+        rows.append(
+            (
+                "high-frequency gain",
+                f"{self.hf_gain:.4f}",
+                f"{paper.EQ20_GAIN} (Eq. 20)",
+                "lim s P(s), s -> inf",
+            )
+        )
+        intervals = (
+            ", ".join(f"{a:.3g} to {b:.3g}" for a, b in self.root_locus.unstable_gain_intervals)
+            or "none"
+        )
+        rows.append(
+            (
+                "P control, no delay: unstable kp",
+                intervals,
+                "not stated (Fig. 10)",
+                "kp with an RHP root of 1 + kp P",
+            )
+        )
         for c in self.cases:
             p = c.paper
             stab = "stable" if c.stable else f"UNSTABLE ({c.rhp_poles} RHP poles)"
             rows += [
-                (f"{c.name}: stability", stab + ("" if c.rhp_poles == c.pade_rhp_poles else " (Pade disagrees)"), p.get("stable", "-"), DEFINITIONS["stable"]),
-                (f"{c.name}: bandwidth", _fmt(c.bandwidth_hz, "Hz"), p.get("bandwidth_hz", "-"), DEFINITIONS["bandwidth_hz"]),
-                (f"{c.name}: -3 dB bandwidth", _fmt(c.bandwidth_3db_hz, "Hz"), "-", DEFINITIONS["bandwidth_3db_hz"]),
-                (f"{c.name}: Ms", f"{c.ms:.3f} at {c.ms_frequency_hz:.3f} Hz", "-", DEFINITIONS["ms"]),
-                (f"{c.name}: gain margin", _fmt(c.gain_margin, ""), "-", DEFINITIONS["gain_margin"]),
-                (f"{c.name}: phase margin", _fmt(c.phase_margin_deg, "deg"), "-", DEFINITIONS["phase_margin_deg"]),
-                (f"{c.name}: delay margin", _fmt(c.delay_margin_s, "s"), "-", DEFINITIONS["delay_margin_s"]),
+                (
+                    f"{c.name}: stability",
+                    stab + ("" if c.rhp_poles == c.pade_rhp_poles else " (Pade disagrees)"),
+                    p.get("stable", "-"),
+                    DEFINITIONS["stable"],
+                ),
+                (
+                    f"{c.name}: bandwidth",
+                    _fmt(c.bandwidth_hz, "Hz"),
+                    p.get("bandwidth_hz", "-"),
+                    DEFINITIONS["bandwidth_hz"],
+                ),
+                (
+                    f"{c.name}: -3 dB bandwidth",
+                    _fmt(c.bandwidth_3db_hz, "Hz"),
+                    "-",
+                    DEFINITIONS["bandwidth_3db_hz"],
+                ),
+                (
+                    f"{c.name}: Ms",
+                    f"{c.ms:.3f} at {c.ms_frequency_hz:.3f} Hz",
+                    "-",
+                    DEFINITIONS["ms"],
+                ),
+                (
+                    f"{c.name}: gain margin",
+                    _fmt(c.gain_margin, ""),
+                    "-",
+                    DEFINITIONS["gain_margin"],
+                ),
+                (
+                    f"{c.name}: phase margin",
+                    _fmt(c.phase_margin_deg, "deg"),
+                    "-",
+                    DEFINITIONS["phase_margin_deg"],
+                ),
+                (
+                    f"{c.name}: delay margin",
+                    _fmt(c.delay_margin_s, "s"),
+                    "-",
+                    DEFINITIONS["delay_margin_s"],
+                ),
             ]
         return rows
 

@@ -114,8 +114,9 @@ class Linearization:
         if self.actuator != "velocity":
             return float("nan")
         poles = sorted((complex(p) for p in self.poles), key=abs)[1:]
-        return float(np.real(self.hf_gain * np.prod([-z for z in self.zeros])
-                             / np.prod([-p for p in poles])))
+        return float(
+            np.real(self.hf_gain * np.prod([-z for z in self.zeros]) / np.prod([-p for p in poles]))
+        )
 
     @property
     def order(self) -> int:
@@ -193,7 +194,7 @@ def _leading_gain(sys: control.StateSpace) -> tuple[float, int]:
     den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
     # leading numerator coefficients below round-off of the conversion are zero
     keep = np.abs(num) > 1e-9 * np.max(np.abs(num))
-    num = num[np.argmax(keep):]
+    num = num[np.argmax(keep) :]
     return float(num[0] / den[0]), len(den) - len(num)
 
 
@@ -232,7 +233,9 @@ def linearize(
     from hhc.analysis.equilibrium import equilibrium_at_length
 
     params = params or MachineParams()
-    op = equilibrium_at_length(l_c_m, params) if l_c_m is not None else equilibrium(height_m, params)
+    op = (
+        equilibrium_at_length(l_c_m, params) if l_c_m is not None else equilibrium(height_m, params)
+    )
     packed = mb.pack_params(params)
     m_tot = params.total_mass_kg
     i_tot = params.I_com_kg_m2 + params.I_h_kg_m2
@@ -267,14 +270,21 @@ def linearize(
     a, b = jf[:, :nx], jf[:, nx:]
     c, d = jg[:, :nx], jg[:, nx:]
     full = control.ss(
-        a, b, c, d, states=list(states), inputs=list(inputs), outputs=list(mb.OUTPUTS),
+        a,
+        b,
+        c,
+        d,
+        states=list(states),
+        inputs=list(inputs),
+        outputs=list(mb.OUTPUTS),
         name=f"combine_{actuator}_lin",
     )
     iu = list(inputs).index(act)
     ih = list(mb.OUTPUTS).index("h")
     bs, cs, ds = b[:, [iu]], c[[ih], :], d[ih, iu]
-    plant = control.ss(a, bs, cs, [[ds]], states=list(states), inputs=act, outputs="h",
-                       name=f"P_{actuator}")
+    plant = control.ss(
+        a, bs, cs, [[ds]], states=list(states), inputs=act, outputs="h", name=f"P_{actuator}"
+    )
     poles = _sorted(np.linalg.eigvals(a))
     zeros = _sorted(_siso_zeros(a, bs, cs, ds))
     hf_gain, rel = _leading_gain(plant)
@@ -291,7 +301,9 @@ def linearize(
     )
 
 
-def nonlinear_plant(params: MachineParams | None = None, height_m: float | None = None) -> control.StateSpace:
+def nonlinear_plant(
+    params: MachineParams | None = None, height_m: float | None = None
+) -> control.StateSpace:
     """SISO ``StateSpace`` from dl_c/dt (m/s) to h (m) of the linearized nonlinear model.
 
     The counterpart of :func:`hhc.models.published.published_plant` (Eq. 20) at the default

@@ -35,7 +35,9 @@ class Margins:
 def _crossings(fun, w: np.ndarray) -> list[float]:
     y = fun(w)
     idx = np.flatnonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)
-    return [brentq(lambda x: fun(np.array([x]))[0], w[i], w[i + 1], xtol=1e-13, rtol=1e-13) for i in idx]
+    return [
+        brentq(lambda x: fun(np.array([x]))[0], w[i], w[i + 1], xtol=1e-13, rtol=1e-13) for i in idx
+    ]
 
 
 def margins(loop: DelayedTF) -> Margins:
@@ -44,7 +46,9 @@ def margins(loop: DelayedTF) -> Margins:
     gain_crossovers = _crossings(lambda x: np.log(np.abs(loop.freqresp(x))), w)
     # phase crossovers: Im L = 0 with Re L < 0
     phase_crossovers = [
-        x for x in _crossings(lambda x: loop.freqresp(x).imag, w) if loop.freqresp(np.array([x]))[0].real < 0
+        x
+        for x in _crossings(lambda x: loop.freqresp(x).imag, w)
+        if loop.freqresp(np.array([x]))[0].real < 0
     ]
 
     pm_deg, wc, dm = np.inf, np.nan, np.inf

@@ -42,7 +42,11 @@ def modes(roots: np.ndarray, origin_tol: float = 1e-6) -> list[Mode]:
     for r in np.asarray(roots, dtype=complex):
         if abs(r) <= origin_tol or r.imag < -origin_tol:
             continue
-        out.append(Mode.from_root(complex(r.real, abs(r.imag)) if abs(r.imag) > origin_tol else complex(r.real, 0.0)))
+        out.append(
+            Mode.from_root(
+                complex(r.real, abs(r.imag)) if abs(r.imag) > origin_tol else complex(r.real, 0.0)
+            )
+        )
     return sorted(out, key=lambda m: m.wn_hz, reverse=True)
 
 

@@ -62,11 +62,16 @@ class OperatingPointStudy:
         """One dict per height: frequencies (Hz) and damping ratios of each pole and zero pair."""
         rows = []
         for k, height in enumerate(self.heights_m):
-            row = {"height_m": height, "l_c_m": self.l_c_m[k],
-                   "hf_gain": self.hf_gain[k], "lf_gain": self.lf_gain[k],
-                   "pi_eq30_bandwidth_hz": self.bandwidth_hz[k],
-                   "pi_eq30_bandwidth_3db_hz": self.bandwidth_3db_hz[k],
-                   "pi_eq30_ms": self.ms[k], "pi_eq30_delay_margin_s": self.delay_margin_s[k]}
+            row = {
+                "height_m": height,
+                "l_c_m": self.l_c_m[k],
+                "hf_gain": self.hf_gain[k],
+                "lf_gain": self.lf_gain[k],
+                "pi_eq30_bandwidth_hz": self.bandwidth_hz[k],
+                "pi_eq30_bandwidth_3db_hz": self.bandwidth_3db_hz[k],
+                "pi_eq30_ms": self.ms[k],
+                "pi_eq30_delay_margin_s": self.delay_margin_s[k],
+            }
             for label, roots in (("pole", self.poles[k]), ("zero", self.zeros[k])):
                 for i, r in enumerate(roots, start=1):
                     row[f"{label}{i}_hz"] = abs(r) / (2 * np.pi)
@@ -81,7 +86,9 @@ class OperatingPointStudy:
         return plot_operating_points(self, **kwargs)
 
 
-def operating_point_study(heights_m=None, params: MachineParams | None = None) -> OperatingPointStudy:
+def operating_point_study(
+    heights_m=None, params: MachineParams | None = None
+) -> OperatingPointStudy:
     """Linearize at each header height (default 0.1 m to 1.0 m in 0.1 m steps).
 
     Raises

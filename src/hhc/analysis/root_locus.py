@@ -60,7 +60,9 @@ def _rightmost(plant, k: float) -> float:
     return float(np.asarray(control.root_locus_map(plant, [k]).loci).real.max())
 
 
-def unstable_gain_intervals(plant, k_min: float = 1e-4, k_max: float = 1e5, n: int = 4000) -> tuple[tuple[float, float], ...]:
+def unstable_gain_intervals(
+    plant, k_min: float = 1e-4, k_max: float = 1e5, n: int = 4000
+) -> tuple[tuple[float, float], ...]:
     """Intervals of kp in [k_min, k_max] for which 1/(1 + kp P) has a right-half-plane pole.
 
     Scanned on a log grid of ``n`` gains, edges refined by Brent's method; an interval
@@ -69,6 +71,9 @@ def unstable_gain_intervals(plant, k_min: float = 1e-4, k_max: float = 1e5, n: i
     gains = np.geomspace(k_min, k_max, n)
     unstable = np.asarray(control.root_locus_map(plant, gains).loci).real.max(axis=1) > 0
     edges = np.flatnonzero(np.diff(unstable.astype(int)))
-    cuts = [brentq(lambda k: _rightmost(plant, k), gains[i], gains[i + 1], xtol=1e-10, rtol=1e-10) for i in edges]
+    cuts = [
+        brentq(lambda k: _rightmost(plant, k), gains[i], gains[i + 1], xtol=1e-10, rtol=1e-10)
+        for i in edges
+    ]
     bounds = ([k_min] if unstable[0] else []) + cuts + ([k_max] if unstable[-1] else [])
     return tuple((bounds[i], bounds[i + 1]) for i in range(0, len(bounds), 2))

@@ -22,7 +22,13 @@ import numpy as np
 
 from hhc.models.delayed import DelayedTF
 
-__all__ = ["StabilityReport", "nyquist_rhp_count", "pade_closed_loop_poles", "exact_closed_loop_poles", "stability"]
+__all__ = [
+    "StabilityReport",
+    "nyquist_rhp_count",
+    "pade_closed_loop_poles",
+    "exact_closed_loop_poles",
+    "stability",
+]
 
 
 def _high_frequency_limit_rad_s(loop: DelayedTF) -> float:
@@ -38,13 +44,17 @@ def _high_frequency_limit_rad_s(loop: DelayedTF) -> float:
         if np.abs(loop.rational(1j * probe)).max() < 0.05:
             return w
         w *= 2.0
-    raise ValueError("loop gain does not fall below 0.05 at high frequency: L must be strictly proper")
+    raise ValueError(
+        "loop gain does not fall below 0.05 at high frequency: L must be strictly proper"
+    )
 
 
 def nyquist_rhp_count(loop: DelayedTF, shift: float = 1e-7, max_step_rad: float = np.pi / 8) -> int:
     """Number of closed-loop poles of 1/(1+L) with real part > ``shift`` (argument principle)."""
     if loop.relative_degree < 1 and loop.delay_s > 0:
-        raise ValueError("with a delay the loop's rational part must be strictly proper (relative degree >= 1)")
+        raise ValueError(
+            "with a delay the loop's rational part must be strictly proper (relative degree >= 1)"
+        )
     p_open = int(np.sum(loop.poles().real > shift))
     w_max = _high_frequency_limit_rad_s(loop) if loop.relative_degree >= 1 else 1e6
     w = np.concatenate([[0.0], np.geomspace(1e-9, w_max, 20000)])
@@ -111,7 +121,11 @@ def exact_closed_loop_poles(loop: DelayedTF, order: int = 10, tol: float = 1e-10
             if abs(ds) < 1e-13 * max(abs(s), 1.0):
                 break
         f, _, scale = f_and_df(s)
-        if scale > 0 and abs(f) / scale < tol and all(abs(s - r) > 1e-6 * max(abs(s), 1.0) for r in found):
+        if (
+            scale > 0
+            and abs(f) / scale < tol
+            and all(abs(s - r) > 1e-6 * max(abs(s), 1.0) for r in found)
+        ):
             found.append(s)
     roots = np.array(found, dtype=complex)
     return roots[np.argsort(-roots.real)]

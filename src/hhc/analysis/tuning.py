@@ -125,7 +125,11 @@ def tune_pid(
     def violation(l_jw: np.ndarray) -> tuple[bool, float, float, float, float]:
         stable, bw, ms, dm = grid_metrics(l_jw, omega, open_rhp, level)
         s_rej = 1.0 / abs(1.0 + l_jw[i_rej])
-        excess = max(ms - ms_max, 0.0) + max(delay_margin_min_s - dm, 0.0) + max(s_rej / s_rej_max - 1.0, 0.0)
+        excess = (
+            max(ms - ms_max, 0.0)
+            + max(delay_margin_min_s - dm, 0.0)
+            + max(s_rej / s_rej_max - 1.0, 0.0)
+        )
         return stable, bw, ms, dm, excess
 
     def cost(x: np.ndarray) -> float:
@@ -138,7 +142,9 @@ def tune_pid(
         return -min(bw, 50.0)
 
     bounds = [(-3.0, 1.0), (-4.0, 1.0)] + ([(-4.0, 0.0)] if structure == "PID" else [])
-    res = differential_evolution(cost, bounds, seed=seed, tol=1e-8, maxiter=300, popsize=25, polish=False)
+    res = differential_evolution(
+        cost, bounds, seed=seed, tol=1e-8, maxiter=300, popsize=25, polish=False
+    )
     x = np.array(res.x)
     # the penalty optimum can sit a hair outside the constraints: scale all gains down
     # (less gain lowers Ms and raises the delay margin) until it is inside
@@ -149,7 +155,13 @@ def tune_pid(
         x = x - np.log10(1.002)
     best = controller(x)
     if not stable or excess > 0:
-        raise RuntimeError("no PID gains met the constraints (Ms, delay margin, rejection) on this loop")
-    if not stability(actuator * best.tf() * control.tf(plant)).stable:  # the grid count, checked exactly
-        raise RuntimeError("the tuned PID's loop is unstable by the exact Nyquist count (the grid missed it)")
+        raise RuntimeError(
+            "no PID gains met the constraints (Ms, delay margin, rejection) on this loop"
+        )
+    if not stability(
+        actuator * best.tf() * control.tf(plant)
+    ).stable:  # the grid count, checked exactly
+        raise RuntimeError(
+            "the tuned PID's loop is unstable by the exact Nyquist count (the grid missed it)"
+        )
     return TuningResult(best, bw, ms, dm, ms_max, delay_margin_min_s)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import typer
 from rich import box
@@ -23,10 +23,27 @@ _SHOWN_ROWS = 60
 
 def sweep(
     file: Annotated[str, typer.Argument(help="A sweep TOML file, or a shipped sweep (delay-v1).")],
-    out: Annotated[Path, typer.Option("--out", help="Directory for DIR/<name>.csv (resumable), .parquet and the figure.", file_okay=False)] = Path("hhc-out/sweep"),
-    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run the points on a Dask distributed cluster, tcp://HOST:PORT.")] = None,
-    workers: Annotated[int, typer.Option("--workers", min=1, help="Local worker processes (ignored with --scheduler).")] = 2,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")] = False,
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Directory for DIR/<name>.csv (resumable), .parquet and the figure.",
+            file_okay=False,
+        ),
+    ] = Path("hhc-out/sweep"),
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Run the points on a Dask distributed cluster, tcp://HOST:PORT."
+        ),
+    ] = None,
+    workers: Annotated[
+        int,
+        typer.Option("--workers", min=1, help="Local worker processes (ignored with --scheduler)."),
+    ] = 2,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object instead of a table.")
+    ] = False,
 ) -> None:
     """What-if sweep: limits and simulated errors over a grid or seeded random sample of scenario keys."""
     from hhc.cli.app import _progress
@@ -38,8 +55,13 @@ def sweep(
     console = Console()
     with _progress(not json_out and console.is_terminal) as progress:
         task = progress.add_task(f"sweep {spec.name}", total=len(plan.points))
-        run = run_sweep(plan, out, workers=workers, scheduler=scheduler,
-                        progress=lambda done, of: progress.update(task, completed=done, total=of))
+        run = run_sweep(
+            plan,
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            progress=lambda done, of: progress.update(task, completed=done, total=of),
+        )
     figures = write_sweep_figure(run, out)
     data = run.to_dict()
     data["figures"] = [str(p) for p in figures]
@@ -47,32 +69,65 @@ def sweep(
         typer.echo(json.dumps(data, indent=2, allow_nan=False))
         return
     console.print(_table(data))
-    console.print(f"{data['ran']} points run, {data['skipped']} already in {data['csv']}; "
-                  f"table {data['parquet']}; figure {figures[0]}")
+    console.print(
+        f"{data['ran']} points run, {data['skipped']} already in {data['csv']}; "
+        f"table {data['parquet']}; figure {figures[0]}"
+    )
 
 
 def _table(data: dict[str, Any]) -> Table:
-    table = Table(title=f"{data['name']}: {data['scenario']}, {data['case']}"
-                  + (f", {data['controller']}" if data["controller"] else ""), box=box.SIMPLE_HEAD,
-                  pad_edge=False, collapse_padding=True)
-    heads = ["pt", *(p.rsplit(".", 1)[-1].split("_")[0] for p in data["parameters"]), "BW Hz", "BW3 Hz", "Ms", "DM s",
-             "RMS cm", "max cm", "out %", "hits", "status"]
+    table = Table(
+        title=f"{data['name']}: {data['scenario']}, {data['case']}"
+        + (f", {data['controller']}" if data["controller"] else ""),
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
+    )
+    heads = [
+        "pt",
+        *(p.rsplit(".", 1)[-1].split("_")[0] for p in data["parameters"]),
+        "BW Hz",
+        "BW3 Hz",
+        "Ms",
+        "DM s",
+        "RMS cm",
+        "max cm",
+        "out %",
+        "hits",
+        "status",
+    ]
     for h in heads:
         table.add_column(h, justify="right", no_wrap=True)
 
     def num(x: Any, fmt: str, scale: float = 1.0) -> str:
-        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(scale * x, fmt)
+        return (
+            "-"
+            if x is None or (isinstance(x, float) and not math.isfinite(x))
+            else format(scale * x, fmt)
+        )
 
     for r in data["rows"][:_SHOWN_ROWS]:
-        status = ("DIVERGED" if r["diverged"]
-                  else "ok" if r["stable"] else "unstable")
-        table.add_row(str(r["point"]), *(format(r[p], ".6g") if isinstance(r[p], float) else str(r[p]) for p in data["parameters"]),
-                      num(r["bandwidth_hz"], ".3f"), num(r["bandwidth_3db_hz"], ".3f"), num(r["ms"], ".2f"),
-                      num(r["delay_margin_s"], ".2f"), num(r["rms_error_m"], ".2f", 100),
-                      num(r["max_error_m"], ".2f", 100), num(r["share_outside_band"], ".1f", 100),
-                      str(r["strikes"]), status)
-    caption = ("DIVERGED: the run diverged (diverged_at_s in the files); BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; "
-               f"out: share outside the band; {', '.join(data['parameters'])} in SI units")
+        status = "DIVERGED" if r["diverged"] else "ok" if r["stable"] else "unstable"
+        table.add_row(
+            str(r["point"]),
+            *(
+                format(r[p], ".6g") if isinstance(r[p], float) else str(r[p])
+                for p in data["parameters"]
+            ),
+            num(r["bandwidth_hz"], ".3f"),
+            num(r["bandwidth_3db_hz"], ".3f"),
+            num(r["ms"], ".2f"),
+            num(r["delay_margin_s"], ".2f"),
+            num(r["rms_error_m"], ".2f", 100),
+            num(r["max_error_m"], ".2f", 100),
+            num(r["share_outside_band"], ".1f", 100),
+            str(r["strikes"]),
+            status,
+        )
+    caption = (
+        "DIVERGED: the run diverged (diverged_at_s in the files); BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; "
+        f"out: share outside the band; {', '.join(data['parameters'])} in SI units"
+    )
     if len(data["rows"]) > _SHOWN_ROWS:
         caption += f"; first {_SHOWN_ROWS} of {len(data['rows'])} points shown, all are in the CSV and Parquet files"
     table.caption = caption

@@ -88,14 +88,19 @@ def identify_delay(
     t = np.arange(n + 1) * dt_s
     on = (t >= settle_s) & (t < settle_s + cycles * period_s)
     u = np.where(on, amp * np.where(((t - settle_s) % period_s) < 0.5 * period_s, 1.0, -1.0), 0.0)
-    open_loop = ControllerConfig(kind="pi", kp_m_s_per_m=0.0, ki_m_s_per_m_s=0.0, period_s=controller_period_s)
+    open_loop = ControllerConfig(
+        kind="pi", kp_m_s_per_m=0.0, ki_m_s_per_m_s=0.0, period_s=controller_period_s
+    )
     loop = prepare(plant, open_loop, actuator, sensor, StepConfig(duration_s=n * dt_s, dt_s=dt_s))
     standing = dataclasses.replace(travel, speed_m_s=0.0)
     res = loop.run(height_m, None, standing, seed=seed, band_m=1.0, feedforward_m_s=u)
     every = max(1, int(round(sensor.period_s / dt_s))) if sensor.period_s else 1
     t_k, y_k = res.t_s[::every], res.h_measured_m[::every]
-    model = np.asarray(control.forced_response(control.c2d(control.ss(design_tf), dt_s, method="zoh"), t, u)
-                       .outputs).reshape(-1)
+    model = np.asarray(
+        control.forced_response(
+            control.c2d(control.ss(design_tf), dt_s, method="zoh"), t, u
+        ).outputs
+    ).reshape(-1)
 
     def fit(d: float) -> tuple[float, np.ndarray]:
         basis = np.column_stack([np.interp(t_k - d, t, model, left=0.0), np.ones_like(t_k)])

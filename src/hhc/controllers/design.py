@@ -41,7 +41,15 @@ from hhc.models.delayed import DelayedTF
 
 __all__ = ["DESIGN_NAMES", "Design", "design_controller", "LoopFigures"]
 
-DESIGN_NAMES = ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")
+DESIGN_NAMES = (
+    "pi-eq30",
+    "pi-tuned",
+    "smith",
+    "lqg",
+    "skyhook",
+    "lookahead-sensor",
+    "lookahead-map",
+)
 
 
 @dataclass(frozen=True)
@@ -89,7 +97,9 @@ class Design:
     def period_s(self) -> float | None:
         return None if self.statespace is None else float(self.statespace.dt)
 
-    def loop_response(self, omega_rad_s: np.ndarray, plant: control.TransferFunction, delay_s: float) -> np.ndarray:
+    def loop_response(
+        self, omega_rad_s: np.ndarray, plant: control.TransferFunction, delay_s: float
+    ) -> np.ndarray:
         """L(j omega) = C(j omega) P(j omega) e^{-j omega T} broken at the plant input."""
         w = np.asarray(omega_rad_s, dtype=float)
         p = DelayedTF(control.tf(plant), delay_s).freqresp(w)
@@ -117,7 +127,9 @@ class Design:
         else:
             # the grid count gives up (unstable) where it cannot resolve the phase; the
             # argument principle on the exact delay (as in ``hhc limits``) does not
-            stable = stability(DelayedTF(control.tf([1.0], [1.0]), delay_s) * self.pid.tf() * control.tf(plant)).stable
+            stable = stability(
+                DelayedTF(control.tf([1.0], [1.0]), delay_s) * self.pid.tf() * control.tf(plant)
+            ).stable
         return LoopFigures(stable, bw, bw3, ms, dm)
 
 
@@ -127,7 +139,9 @@ def _sampled_loop_stable(design: Design, plant: control.TransferFunction, delay_
     ts = design.period_s
     n = round(delay_s / ts)
     pd = control.c2d(control.ss(plant), ts)
-    plant_d = control.ss(pd * control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=ts)) if n else control.ss(pd)
+    plant_d = (
+        control.ss(pd * control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=ts)) if n else control.ss(pd)
+    )
     ss = design.statespace
     # negative feedback closes u = -loop(u): the first controller input is e = -h, the second
     # (skyhook) w = +(h[k] - h[k-1]) / Ts, so the second channel carries -diff
@@ -159,25 +173,50 @@ def design_controller(
         return Design(name, "PI of Eq. (30)", pid=PI_EQ30)
     if name == "pi-tuned":
         tuned = tune_pid(plant, act, "PI", ms_max=ms_max)
-        return Design(name, f"PI tuned: kp {tuned.controller.kp:.4g}, ki {tuned.controller.ki:.3g}", pid=tuned.controller)
+        return Design(
+            name,
+            f"PI tuned: kp {tuned.controller.kp:.4g}, ki {tuned.controller.ki:.3g}",
+            pid=tuned.controller,
+        )
     if name == "smith":
         pi = tune_smith(plant, delay_s, ms_max=ms_max)
         sp = smith_predictor(plant, pi, delay_s, period_s)
-        return Design(name, f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}", statespace=sp)
+        return Design(
+            name, f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}", statespace=sp
+        )
     if name == "lqg":
         d = lqg_delayed(plant, delay_s, period_s)
         return Design(name, "sampled LQG, delay-augmented Kalman filter", statespace=d.controller)
     if name == "skyhook":
         tuned = tune_pid(plant, act, "PID", ms_max=ms_max).controller
         # forward-Euler integrator x+ = x + Ts e; u = ki x + kp e - kd w
-        ss = control.ss([[1.0]], [[period_s, 0.0]], [[tuned.ki]], [[tuned.kp, -tuned.kd]], dt=period_s,
-                        inputs=["e", "w_abs"], outputs="l_c_dot_cmd", name="skyhook")
-        return Design(name, f"skyhook: kp {tuned.kp:.4g}, ki {tuned.ki:.3g}, sky damping {tuned.kd:.3g} s",
-                      statespace=ss)
-    source = preview if preview is not None else (TerrainSensor() if name == "lookahead-sensor" else TerrainMap())
+        ss = control.ss(
+            [[1.0]],
+            [[period_s, 0.0]],
+            [[tuned.ki]],
+            [[tuned.kp, -tuned.kd]],
+            dt=period_s,
+            inputs=["e", "w_abs"],
+            outputs="l_c_dot_cmd",
+            name="skyhook",
+        )
+        return Design(
+            name,
+            f"skyhook: kp {tuned.kp:.4g}, ki {tuned.ki:.3g}, sky damping {tuned.kd:.3g} s",
+            statespace=ss,
+        )
+    source = (
+        preview
+        if preview is not None
+        else (TerrainSensor() if name == "lookahead-sensor" else TerrainMap())
+    )
     if name == "lookahead-sensor" and not isinstance(source, TerrainSensor):
         raise ValueError("lookahead-sensor needs a TerrainSensor preview")
     if name == "lookahead-map" and not isinstance(source, TerrainMap):
         raise ValueError("lookahead-map needs a TerrainMap preview")
-    what = f"sensor {source.lead_m:g} m ahead" if isinstance(source, TerrainSensor) else f"map {source.resolution_m:g} m grid"
+    what = (
+        f"sensor {source.lead_m:g} m ahead"
+        if isinstance(source, TerrainSensor)
+        else f"map {source.resolution_m:g} m grid"
+    )
     return Design(name, f"PI of Eq. (30) + feedforward from a {what}", pid=PI_EQ30, preview=source)

@@ -89,9 +89,13 @@ class TerrainSensor:
         check_number("noise_std_m", self.noise_std_m, low=0.0)
         check_number("outlier_height_m", self.outlier_height_m, low=0.0)
         if not 0.0 <= self.outlier_rate <= 1.0:
-            raise ValueError(f"outlier_rate = {self.outlier_rate!r}: expected a share between 0 and 1")
+            raise ValueError(
+                f"outlier_rate = {self.outlier_rate!r}: expected a share between 0 and 1"
+            )
         if self.median_window < 1 or self.median_window % 2 == 0:
-            raise ValueError(f"median_window = {self.median_window!r}: expected an odd whole number >= 1")
+            raise ValueError(
+                f"median_window = {self.median_window!r}: expected an odd whole number >= 1"
+            )
 
     def readings(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray):
         """(sample times s, measured positions m, cleaned elevations m) over the run."""
@@ -156,11 +160,17 @@ class TerrainMap:
         edges = np.arange(math.floor(x_min_m / r) * r - r, x_max_m + 2 * r, r)
         fine = np.linspace(0.0, 1.0, 9)[None, :]
         samples = edges[:-1, None] + r * fine
-        cells = np.asarray(terrain.elevation_m(samples.ravel()), dtype=float).reshape(samples.shape).mean(axis=1)
+        cells = (
+            np.asarray(terrain.elevation_m(samples.ravel()), dtype=float)
+            .reshape(samples.shape)
+            .mean(axis=1)
+        )
         cells = cells + self.bias_m + self.noise_std_m * rng.standard_normal(cells.size)
         return edges[:-1] + 0.5 * r, cells
 
-    def position_error_m(self, t_s: np.ndarray, speed_m_s: float, rng: np.random.Generator) -> np.ndarray:
+    def position_error_m(
+        self, t_s: np.ndarray, speed_m_s: float, rng: np.random.Generator
+    ) -> np.ndarray:
         """GNSS along-track error plus the latency lag at each time, m."""
         dt = float(t_s[1] - t_s[0]) if t_s.size > 1 else 1.0  # a uniform time grid
         a = math.exp(-dt / self.gnss_correlation_s)
@@ -170,7 +180,9 @@ class TerrainMap:
         return e - speed_m_s * self.latency_s
 
 
-def complementary_filters(crossover_hz: float, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def complementary_filters(
+    crossover_hz: float, dt_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Discrete (bilinear) second-order sections of the complementary pair with tau = 1 / (2 pi fc):
 
     - L(s) = (3 tau s + 1) / (tau s + 1)^3, the low-pass of the preview's ground (it falls
@@ -186,8 +198,11 @@ def complementary_filters(crossover_hz: float, dt_s: float) -> tuple[np.ndarray,
     check_number("crossover_hz", crossover_hz, low=0.0, strict=True)
     tau = 1.0 / (2.0 * math.pi * crossover_hz)
     den = np.poly1d([tau, 1.0]) ** 3
-    nums = (np.poly1d([3.0 * tau, 1.0]), np.poly1d([tau**3, 3.0 * tau**2, 0.0, 0.0]),
-            np.poly1d([tau**3, 3.0 * tau**2]))
+    nums = (
+        np.poly1d([3.0 * tau, 1.0]),
+        np.poly1d([tau**3, 3.0 * tau**2, 0.0, 0.0]),
+        np.poly1d([tau**3, 3.0 * tau**2]),
+    )
     out = []
     for num in nums:
         z, p, k = signal.tf2zpk(num.coeffs, den.coeffs)
@@ -242,14 +257,26 @@ class SelfMeasuredGround:
         t_k = np.arange(t_s[0], t_s[-1] + 0.5 * self.period_s, self.period_s)
         x_k = np.interp(t_k, t_s, x_header_m)
         rng = np.random.default_rng(self.seed)
-        z = np.asarray(terrain.elevation_m(x_k), dtype=float) - self.height_noise_std_m * rng.standard_normal(t_k.size)
+        z = np.asarray(
+            terrain.elevation_m(x_k), dtype=float
+        ) - self.height_noise_std_m * rng.standard_normal(t_k.size)
         # white noise of one-sided density n: samples of std n sqrt(fs / 2)
-        accel = self.accel_noise_m_s2_rt_hz * math.sqrt(0.5 / self.period_s) * rng.standard_normal(t_k.size)
+        accel = (
+            self.accel_noise_m_s2_rt_hz
+            * math.sqrt(0.5 / self.period_s)
+            * rng.standard_normal(t_k.size)
+        )
         _, _, g = complementary_filters(self.crossover_hz, self.period_s)
         return t_k, x_k, z, signal.sosfilt(g, accel)
 
-    def estimate(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray, query_m: np.ndarray,
-                 preview_m: np.ndarray) -> np.ndarray:
+    def estimate(
+        self,
+        terrain: Terrain,
+        t_s: np.ndarray,
+        x_header_m: np.ndarray,
+        query_m: np.ndarray,
+        preview_m: np.ndarray,
+    ) -> np.ndarray:
         """Ground at ``query_m[i]`` (a spot behind the header) as known at ``t_s[i]``: the
         high-passed self-measured ground plus the low-passed ``preview_m`` (the preview
         source's estimate of the same spots)."""
@@ -318,7 +345,9 @@ def body_motion_prediction(
     return np.asarray(control.forced_response(sysd, t, u).outputs).reshape(-1)
 
 
-def hedged_target(target_at: Callable[[float], np.ndarray], horizon_s: float, hedge_s: float) -> np.ndarray:
+def hedged_target(
+    target_at: Callable[[float], np.ndarray], horizon_s: float, hedge_s: float
+) -> np.ndarray:
     """The preview target for a delay known only within +-``hedge_s``: the mean of the
     targets for the shortest and the longest delay, (r(t + H - D) + r(t + H + D)) / 2.
 
@@ -338,8 +367,10 @@ def hedged_target(target_at: Callable[[float], np.ndarray], horizon_s: float, he
         raise ValueError(f"hedge_s = {hedge_s!r}: expected at most the horizon {horizon_s!r}")
     if hedge_s == 0.0:
         return np.asarray(target_at(horizon_s), dtype=float)
-    return 0.5 * (np.asarray(target_at(horizon_s - hedge_s), dtype=float)
-                  + np.asarray(target_at(horizon_s + hedge_s), dtype=float))
+    return 0.5 * (
+        np.asarray(target_at(horizon_s - hedge_s), dtype=float)
+        + np.asarray(target_at(horizon_s + hedge_s), dtype=float)
+    )
 
 
 def feedforward_lead_s(inverse: InverseKind, filter_s: float) -> float:
@@ -372,7 +403,9 @@ def feedforward_command(
     lag = np.array([filter_s, 1.0])
     if inverse == "kinematic":
         if abs(den[-1]) > 1e-12 * abs(den).max():
-            raise ValueError("the kinematic inverse needs a plant with an integrator (velocity input)")
+            raise ValueError(
+                "the kinematic inverse needs a plant with an integrator (velocity input)"
+            )
         gain = num[-1] / den[-2]
         f_num, f_den = np.array([1.0, 0.0]) / gain, lag
     elif inverse == "full":

@@ -92,7 +92,9 @@ def lqg_delayed(
     """
     n_delay = round(delay_s / period_s)
     if abs(n_delay * period_s - delay_s) > 1e-9:
-        raise ValueError(f"delay_s = {delay_s!r}: expected a whole multiple of period_s = {period_s!r}")
+        raise ValueError(
+            f"delay_s = {delay_s!r}: expected a whole multiple of period_s = {period_s!r}"
+        )
     ss = control.ss(plant)
     a, b, c = np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C)
     n = a.shape[0]
@@ -135,8 +137,18 @@ def lqg_delayed(
     K = np.asarray(K)
     # controller: xh+ = (A - B K - Lp C) xh + Lp y ; u = -K xh, with y = C x - w the measured
     # height minus its target; the input is e = -y (h_ref - h_measured)
-    ctrl = control.ss(A - B @ K - Lp @ C, -Lp, -K, np.zeros((1, 1)), dt=period_s,
-                      inputs="e", outputs="l_c_dot_cmd", name="lqg")
-    if not np.all(np.abs(np.linalg.eigvals(A - B @ K)) < 1.0) or not math.isfinite(float(np.abs(Lp).max())):
+    ctrl = control.ss(
+        A - B @ K - Lp @ C,
+        -Lp,
+        -K,
+        np.zeros((1, 1)),
+        dt=period_s,
+        inputs="e",
+        outputs="l_c_dot_cmd",
+        name="lqg",
+    )
+    if not np.all(np.abs(np.linalg.eigvals(A - B @ K)) < 1.0) or not math.isfinite(
+        float(np.abs(Lp).max())
+    ):
         raise RuntimeError("LQG design failed: closed loop not stable")
     return LQGDesign(ctrl, period_s, n_delay, K, Lp)

@@ -35,14 +35,18 @@ def smith_predictor(
     """
     n = round(delay_s / period_s)
     if n < 0 or abs(n * period_s - delay_s) > 1e-9:
-        raise ValueError(f"delay_s = {delay_s!r}: expected a whole multiple >= 0 of period_s = {period_s!r}")
+        raise ValueError(
+            f"delay_s = {delay_s!r}: expected a whole multiple >= 0 of period_s = {period_s!r}"
+        )
     c_d = control.c2d(controller.tf(), period_s, method="tustin")
     p_d = control.c2d(control.ss(plant_model), period_s, method="zoh")
     z = control.tf([1.0, 0.0], [1.0], dt=period_s)
     pipe = 1 - control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=period_s) if n else 0 * z
     inner = control.ss(p_d) * control.ss(pipe)
     sp = control.feedback(control.ss(c_d), inner, sign=-1)
-    return control.ss(sp.A, sp.B, sp.C, sp.D, dt=period_s, inputs="e", outputs="l_c_dot_cmd", name="smith")
+    return control.ss(
+        sp.A, sp.B, sp.C, sp.D, dt=period_s, inputs="e", outputs="l_c_dot_cmd", name="smith"
+    )
 
 
 def tune_smith(

@@ -19,15 +19,25 @@ import control
 from hhc.models.delayed import DelayedTF
 from hhc.params.machine import MachineParams
 
-__all__ = ["ActuatorKind", "valve_static_flow_m3_s", "valve_dynamics", "actuator", "velocity_command_path"]
+__all__ = [
+    "ActuatorKind",
+    "valve_static_flow_m3_s",
+    "valve_dynamics",
+    "actuator",
+    "velocity_command_path",
+]
 
 ActuatorKind = Literal["delay", "valve"]
 
 
-def valve_static_flow_m3_s(current_a: float, pressure_drop_pa: float, flow_coefficient: float) -> float:
+def valve_static_flow_m3_s(
+    current_a: float, pressure_drop_pa: float, flow_coefficient: float
+) -> float:
     """Eq. (21): Q = K sqrt(dp) I_in, in m^3/s for K in m^3/(s A sqrt(Pa))."""
     if pressure_drop_pa < 0 or not math.isfinite(pressure_drop_pa):
-        raise ValueError(f"pressure_drop_pa = {pressure_drop_pa!r}: expected a finite number >= 0 Pa")
+        raise ValueError(
+            f"pressure_drop_pa = {pressure_drop_pa!r}: expected a finite number >= 0 Pa"
+        )
     return flow_coefficient * math.sqrt(pressure_drop_pa) * current_a
 
 
@@ -37,7 +47,9 @@ def valve_dynamics(params: MachineParams) -> control.TransferFunction:
     return control.tf([w * w], [1.0, 2.0 * params.valve_damping * w, w * w])
 
 
-def actuator(params: MachineParams, kind: ActuatorKind = "delay", delay_s: float | None = None) -> DelayedTF:
+def actuator(
+    params: MachineParams, kind: ActuatorKind = "delay", delay_s: float | None = None
+) -> DelayedTF:
     """Valve current I_in (A) -> cylinder velocity dl_c/dt (m/s).
 
     ``kind="delay"`` is Eq. (23), k_hydr e^{-sT}; ``kind="valve"`` puts the valve of

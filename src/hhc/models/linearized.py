@@ -79,6 +79,12 @@ def linearized_plant(params: MachineParams | None = None) -> control.StateSpace:
     c[0, 2] = out.dtheta_gain_m_rad
     c[0, 3] = out.dv_gain
     return control.ss(
-        a, b, c, np.zeros((1, 1)), states=list(STATES), inputs="l_c_dot", outputs="h",
+        a,
+        b,
+        c,
+        np.zeros((1, 1)),
+        states=list(STATES),
+        inputs="l_c_dot",
+        outputs="h",
         name="linearized",
     )

@@ -371,7 +371,9 @@ def mechanical_energy(q, qd, params, *, dampers: bool = True) -> float:
     )
 
 
-def _iosystem(rhs, output, states, inputs, params: MachineParams | None, name: str) -> control.NonlinearIOSystem:
+def _iosystem(
+    rhs, output, states, inputs, params: MachineParams | None, name: str
+) -> control.NonlinearIOSystem:
     packed = pack_params(params or MachineParams())
     return control.nlsys(
         lambda t, x, u, prm: rhs(t, x, u, prm.get("packed", packed)),
@@ -384,12 +386,16 @@ def _iosystem(rhs, output, states, inputs, params: MachineParams | None, name: s
     )
 
 
-def velocity_system(params: MachineParams | None = None, name: str = "combine") -> control.NonlinearIOSystem:
+def velocity_system(
+    params: MachineParams | None = None, name: str = "combine"
+) -> control.NonlinearIOSystem:
     """The velocity-input model as a python-control ``NonlinearIOSystem``."""
     return _iosystem(velocity_rhs, velocity_output, VELOCITY_STATES, VELOCITY_INPUTS, params, name)
 
 
-def force_system(params: MachineParams | None = None, name: str = "combine_force") -> control.NonlinearIOSystem:
+def force_system(
+    params: MachineParams | None = None, name: str = "combine_force"
+) -> control.NonlinearIOSystem:
     """The force-input model as a python-control ``NonlinearIOSystem``."""
     return _iosystem(force_rhs, force_output, FORCE_STATES, FORCE_INPUTS, params, name)
 
@@ -448,7 +454,8 @@ def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_d
     rd0 = jr00 * l_c_dot + jr01 * thd
     rd1 = jr10 * l_c_dot + jr11 * thd + vd
     dtdth = m_h * (
-        rd0 * (-l_t1 * thd * ca - l_cgh * omega * cc) + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
+        rd0 * (-l_t1 * thd * ca - l_cgh * omega * cc)
+        + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
     )
     return l_c_dot, thd, vd, q_th + dtdth, q_v
 
@@ -461,4 +468,10 @@ def tip_height_scalar(l_c, th, v, p):
         return math.nan
     g = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])[0]
     ang_tip = p[_GAMMA0] - g - th + p[_ZETA_H]
-    return p[_H] + v + p[_L_T1] * math.sin(th - p[_PHI_T1]) - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)
+    return (
+        p[_H]
+        + v
+        + p[_L_T1] * math.sin(th - p[_PHI_T1])
+        - p[_L_H] * math.sin(ang_tip)
+        - p[_TIP] * math.cos(ang_tip)
+    )

@@ -38,12 +38,18 @@ def published_plant(zero_damping: float | None = None) -> control.TransferFuncti
     damping ratio at their natural frequencies (2.07 and 1.87 Hz); the high-frequency gain
     3.5832 is kept. Eq. (20)'s zeros have damping 0.114 and 0.089.
     """
-    zeros = list(paper.EQ20_ZEROS) if zero_damping is None else with_zero_damping(paper.EQ20_ZEROS, zero_damping)
+    zeros = (
+        list(paper.EQ20_ZEROS)
+        if zero_damping is None
+        else with_zero_damping(paper.EQ20_ZEROS, zero_damping)
+    )
     return control.zpk(
         zeros,
         list(paper.EQ20_POLES),
         paper.EQ20_GAIN,
         inputs="l_c_dot",
         outputs="h",
-        name="P_com" if zero_damping is None else "P_com_zeta" + format(zero_damping, "g").replace(".", "p"),
+        name="P_com"
+        if zero_damping is None
+        else "P_com_zeta" + format(zero_damping, "g").replace(".", "p"),
     )

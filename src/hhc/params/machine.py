@@ -77,9 +77,7 @@ class MachineParams(BaseModel):
         "front axle ahead of the body centre of gravity, a",
         gt=0,
     )
-    b_m: float = _field(
-        1.3, "m", "Table I", "rear axle behind the body centre of gravity, b", gt=0
-    )
+    b_m: float = _field(1.3, "m", "Table I", "rear axle behind the body centre of gravity, b", gt=0)
 
     # --- structural angles and lengths (Table I, Figs. 3-4) ----------------------------
     zeta_h_rad: float = _field(0.3, "rad", "Table I", "structural angle zeta_h", **_ANGLE)
@@ -255,7 +253,9 @@ def expected_range(key: str) -> str:
                 parts.append(f"{symbol} {value:.6g}")
     bounds = " and ".join(parts)
     unit_text = "" if unit == "1" else f" {unit}"
-    return f"a finite number {bounds}{unit_text}".rstrip() if bounds else f"a finite number in {unit}"
+    return (
+        f"a finite number {bounds}{unit_text}".rstrip() if bounds else f"a finite number in {unit}"
+    )
 
 
 #: The default machine: the paper's combine, Tables I-II and Section III.

@@ -17,8 +17,10 @@ __all__ = ["plot_traces", "plot_error_distribution", "plot_speed_error", "write_
 
 
 def _where(cmp: Comparison) -> str:
-    """"scenario, case", or the scenario alone when its one case carries its name."""
-    return cmp.scenario.name if cmp.case == cmp.scenario.name else f"{cmp.scenario.name}, {cmp.case}"
+    """ "scenario, case", or the scenario alone when its one case carries its name."""
+    return (
+        cmp.scenario.name if cmp.case == cmp.scenario.name else f"{cmp.scenario.name}, {cmp.case}"
+    )
 
 
 def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
@@ -26,13 +28,20 @@ def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
     fig = fig or Figure(figsize=(10, 7))
     ax_h, ax_e = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
     first = cmp.rows[0].run.result
-    ax_h.plot(first.t_s, first.ground_m + first.h_ref_m, "k--", lw=1.0, label="target: ground + set point")
+    ax_h.plot(
+        first.t_s, first.ground_m + first.h_ref_m, "k--", lw=1.0, label="target: ground + set point"
+    )
     ax_h.plot(first.t_s, first.ground_m, color="0.5", lw=1.0, label="ground under the header tip")
     for i, row in enumerate(cmp.rows):
         r = row.run.result
         ax_h.plot(r.t_s, r.ground_m + r.h_m, color=f"C{i}", lw=1.1, label=row.name)
-        ax_e.plot(r.t_s, 100 * r.error_m, color=f"C{i}", lw=0.9,
-                  label=f"{row.name}: RMS {100 * r.metrics.rms_error_m:.2f} cm")
+        ax_e.plot(
+            r.t_s,
+            100 * r.error_m,
+            color=f"C{i}",
+            lw=0.9,
+            label=f"{row.name}: RMS {100 * r.metrics.rms_error_m:.2f} cm",
+        )
     band = 100 * cmp.budget.band_m
     ax_e.axhspan(-band, band, color="0.92", zorder=0)
     ax_h.set_ylabel("height above datum (m)")
@@ -78,9 +87,17 @@ def plot_speed_error(cmp: Comparison, fig: Figure | None = None) -> Figure:
             continue
         pts = sorted(row.speed.points, key=lambda p: p.speed_m_s)
         v = [p.speed_m_s for p in pts]
-        ax_s.plot(v, [100 * p.share_outside_band for p in pts], "o-", ms=3, color=f"C{i}", label=row.name)
-        ax_r.plot(v, [100 * p.rms_error_m for p in pts], "o-", ms=3, color=f"C{i}",
-                  label=f"{row.name}: max {'>= ' if row.speed.capped else ''}{row.speed.max_speed_m_s:.2f} m/s")
+        ax_s.plot(
+            v, [100 * p.share_outside_band for p in pts], "o-", ms=3, color=f"C{i}", label=row.name
+        )
+        ax_r.plot(
+            v,
+            [100 * p.rms_error_m for p in pts],
+            "o-",
+            ms=3,
+            color=f"C{i}",
+            label=f"{row.name}: max {'>= ' if row.speed.capped else ''}{row.speed.max_speed_m_s:.2f} m/s",
+        )
         ax_s.axvline(row.speed.max_speed_m_s, color=f"C{i}", ls=":", lw=1)
     ax_s.axhline(100 * (1 - cmp.budget.coverage), color="k", ls="--", lw=1, label="budget")
     ax_s.set_xlabel("ground speed (m/s)")

@@ -13,7 +13,13 @@ if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.limits import LimitsStudy
     from hhc.analysis.root_locus import RootLocus
 
-__all__ = ["plot_root_locus", "plot_sensitivity", "plot_loop_bode", "save_figure", "write_limits_figures"]
+__all__ = [
+    "plot_root_locus",
+    "plot_sensitivity",
+    "plot_loop_bode",
+    "save_figure",
+    "write_limits_figures",
+]
 
 _MARK_STYLES = ("o", "s", "^", "D")
 
@@ -35,11 +41,34 @@ def plot_root_locus(rl: RootLocus, ax=None, imag_max_rad_s: float = 16.0, real_m
     loci = rl.loci
     for j in range(loci.shape[1]):
         ax.plot(loci[:, j].real, loci[:, j].imag, "-", color="0.55", lw=1.0, zorder=1)
-    ax.plot(rl.open_loop_poles.real, rl.open_loop_poles.imag, "x", ms=9, mew=2, color="C3", label="open-loop poles")
-    ax.plot(rl.open_loop_zeros.real, rl.open_loop_zeros.imag, "o", ms=9, mfc="none", mew=2, color="C0", label="open-loop zeros")
+    ax.plot(
+        rl.open_loop_poles.real,
+        rl.open_loop_poles.imag,
+        "x",
+        ms=9,
+        mew=2,
+        color="C3",
+        label="open-loop poles",
+    )
+    ax.plot(
+        rl.open_loop_zeros.real,
+        rl.open_loop_zeros.imag,
+        "o",
+        ms=9,
+        mfc="none",
+        mew=2,
+        color="C0",
+        label="open-loop zeros",
+    )
     for k, poles, marker in zip(rl.marked_gains, rl.marked_poles, _MARK_STYLES):
-        ax.plot(poles.real, poles.imag, marker, ms=6, color="k" if marker == "o" else "C2",
-                label=f"closed loop, kp = {k:g} (Fig. 10)")
+        ax.plot(
+            poles.real,
+            poles.imag,
+            marker,
+            ms=6,
+            color="k" if marker == "o" else "C2",
+            label=f"closed loop, kp = {k:g} (Fig. 10)",
+        )
     window = np.abs(loci.imag) <= imag_max_rad_s
     right = max(0.5, float(np.max(loci.real[window], initial=0.0)) + 0.3)
     ax.set_xlim(real_min, right)
@@ -47,7 +76,9 @@ def plot_root_locus(rl: RootLocus, ax=None, imag_max_rad_s: float = 16.0, real_m
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set_xlabel("Re(s) (1/s)")
     ax.set_ylabel("Im(s) (rad/s)")
-    twin = ax.secondary_yaxis("right", functions=(lambda w: w / (2 * np.pi), lambda f: f * 2 * np.pi))
+    twin = ax.secondary_yaxis(
+        "right", functions=(lambda w: w / (2 * np.pi), lambda f: f * 2 * np.pi)
+    )
     twin.set_ylabel("Im(s) / 2pi (Hz)")
     ax.set_title("Root locus, P control, no delay (Fig. 10)")
     ax.grid(True, alpha=0.3)
@@ -55,9 +86,15 @@ def plot_root_locus(rl: RootLocus, ax=None, imag_max_rad_s: float = 16.0, real_m
     return ax
 
 
-def plot_sensitivity(resp: SensitivityResponse, ax=None, show_t: bool = True,
-                     paper_bandwidth_hz: float | None = None, bandwidth_hz: float | None = None,
-                     bandwidth_3db_hz: float | None = None, title: str | None = None):
+def plot_sensitivity(
+    resp: SensitivityResponse,
+    ax=None,
+    show_t: bool = True,
+    paper_bandwidth_hz: float | None = None,
+    bandwidth_hz: float | None = None,
+    bandwidth_3db_hz: float | None = None,
+    title: str | None = None,
+):
     """|S| (and |T|) in dB against frequency in Hz, with bandwidths marked."""
     ax = _axes(ax)
     f = resp.frequency_hz
@@ -67,11 +104,28 @@ def plot_sensitivity(resp: SensitivityResponse, ax=None, show_t: bool = True,
     ax.axhline(0.0, color="k", lw=0.7)
     ax.axhline(-3.0, color="0.5", lw=0.7, ls=":")
     if bandwidth_hz is not None and np.isfinite(bandwidth_hz):
-        ax.axvline(bandwidth_hz, color="C2", lw=1.2, label=f"hhc bandwidth |S| = 0 dB: {bandwidth_hz:.3f} Hz")
+        ax.axvline(
+            bandwidth_hz,
+            color="C2",
+            lw=1.2,
+            label=f"hhc bandwidth |S| = 0 dB: {bandwidth_hz:.3f} Hz",
+        )
     if bandwidth_3db_hz is not None and np.isfinite(bandwidth_3db_hz):
-        ax.axvline(bandwidth_3db_hz, color="C2", lw=1.0, ls=":", label=f"hhc |S| = -3 dB: {bandwidth_3db_hz:.3f} Hz")
+        ax.axvline(
+            bandwidth_3db_hz,
+            color="C2",
+            lw=1.0,
+            ls=":",
+            label=f"hhc |S| = -3 dB: {bandwidth_3db_hz:.3f} Hz",
+        )
     if paper_bandwidth_hz is not None:
-        ax.axvline(paper_bandwidth_hz, color="C3", lw=1.2, ls="--", label=f"paper: {paper_bandwidth_hz:g} Hz")
+        ax.axvline(
+            paper_bandwidth_hz,
+            color="C3",
+            lw=1.2,
+            ls="--",
+            label=f"paper: {paper_bandwidth_hz:g} Hz",
+        )
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("magnitude (dB)")
     ax.set_ylim(-40, 15)
@@ -91,13 +145,17 @@ def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
     f_hz = case.sensitivity.frequency_hz
     p = np.asarray(study.plant(2j * np.pi * f_hz)).reshape(-1)
     loop = 1.0 / case.sensitivity.sensitivity - 1.0
-    for resp, label, style in ((p, f"plant P(s) ({study.plant_kind})", "-"),
-                               (loop, f"loop L(s), PI of Eq. (30), delay {case.delay_s:g} s", "--")):
+    for resp, label, style in (
+        (p, f"plant P(s) ({study.plant_kind})", "-"),
+        (loop, f"loop L(s), PI of Eq. (30), delay {case.delay_s:g} s", "--"),
+    ):
         ax_mag.semilogx(f_hz, 20 * np.log10(np.abs(resp)), style, label=label)
         ax_ph.semilogx(f_hz, np.degrees(np.unwrap(np.angle(resp))), style, label=label)
     for label, modes, color in (("pole", study.poles, "C3"), ("zero", study.zeros, "C0")):
         for i, m in enumerate(modes):
-            ax_mag.axvline(m.wn_hz, color=color, lw=0.7, ls=":", label=f"{label}s" if i == 0 else None)
+            ax_mag.axvline(
+                m.wn_hz, color=color, lw=0.7, ls=":", label=f"{label}s" if i == 0 else None
+            )
     ax_mag.axhline(0.0, color="k", lw=0.6)
     ax_ph.axhline(-180.0, color="k", lw=0.6)
     ax_mag.set_ylabel("magnitude (dB)")
@@ -136,14 +194,28 @@ def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
 
     p_case, pi_case = study.case("P-"), study.case("PI-eq30")
     for case, paper_bw, title, stem in (
-        (p_case, paper.TEXT_P_BANDWIDTH_HZ,
-         f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)", "fig11_sensitivity_p"),
-        (pi_case, paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
-         f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)", "fig12_sensitivity_pi_delay"),
+        (
+            p_case,
+            paper.TEXT_P_BANDWIDTH_HZ,
+            f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)",
+            "fig11_sensitivity_p",
+        ),
+        (
+            pi_case,
+            paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
+            f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)",
+            "fig12_sensitivity_pi_delay",
+        ),
     ):
         fig = Figure(figsize=(7.5, 5))
-        plot_sensitivity(case.sensitivity, ax=fig.add_subplot(), paper_bandwidth_hz=paper_bw,
-                         bandwidth_hz=case.bandwidth_hz, bandwidth_3db_hz=case.bandwidth_3db_hz, title=title)
+        plot_sensitivity(
+            case.sensitivity,
+            ax=fig.add_subplot(),
+            paper_bandwidth_hz=paper_bw,
+            bandwidth_hz=case.bandwidth_hz,
+            bandwidth_3db_hz=case.bandwidth_3db_hz,
+            title=title,
+        )
         written += save_figure(fig, out_dir, stem)
     written += save_figure(plot_loop_bode(study), out_dir, "bode_plant_loop")
     return written

@@ -24,17 +24,43 @@ def plot_operating_points(study: OperatingPointStudy, fig: Figure | None = None)
     n_z = min(len(z) for z in study.zeros)
     ax = axes[0, 0]
     for i in range(n_p):
-        ax.plot(h, [abs(p[i]) / (2 * np.pi) for p in study.poles], "x-", color=f"C{3 + i}", label=f"pole pair {i + 1}")
+        ax.plot(
+            h,
+            [abs(p[i]) / (2 * np.pi) for p in study.poles],
+            "x-",
+            color=f"C{3 + i}",
+            label=f"pole pair {i + 1}",
+        )
     for i in range(n_z):
-        ax.plot(h, [abs(z[i]) / (2 * np.pi) for z in study.zeros], "o--", mfc="none", color=f"C{i}", label=f"zero pair {i + 1}")
+        ax.plot(
+            h,
+            [abs(z[i]) / (2 * np.pi) for z in study.zeros],
+            "o--",
+            mfc="none",
+            color=f"C{i}",
+            label=f"zero pair {i + 1}",
+        )
     ax.set_ylabel("natural frequency (Hz)")
     ax.set_title("poles and zeros of P(s)")
     ax.legend(fontsize=8)
     ax = axes[0, 1]
     for i in range(n_p):
-        ax.plot(h, [-p[i].real / abs(p[i]) for p in study.poles], "x-", color=f"C{3 + i}", label=f"pole pair {i + 1}")
+        ax.plot(
+            h,
+            [-p[i].real / abs(p[i]) for p in study.poles],
+            "x-",
+            color=f"C{3 + i}",
+            label=f"pole pair {i + 1}",
+        )
     for i in range(n_z):
-        ax.plot(h, [-z[i].real / abs(z[i]) for z in study.zeros], "o--", mfc="none", color=f"C{i}", label=f"zero pair {i + 1}")
+        ax.plot(
+            h,
+            [-z[i].real / abs(z[i]) for z in study.zeros],
+            "o--",
+            mfc="none",
+            color=f"C{i}",
+            label=f"zero pair {i + 1}",
+        )
     ax.set_ylabel("damping ratio (1)")
     ax.set_title("damping")
     ax = axes[1, 0]

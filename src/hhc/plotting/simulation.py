@@ -13,19 +13,33 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_runs", "plot_time_cases", "plot_step", "plot_sweep", "scenario_figure"]
 
 
-def plot_runs(runs: list[tuple[str, SimulationResult]], fig: Figure | None = None, title: str = "") -> Figure:
+def plot_runs(
+    runs: list[tuple[str, SimulationResult]], fig: Figure | None = None, title: str = ""
+) -> Figure:
     """Fig. 15 style: the target (ground + set point) and each run's header tip height
     against time, the height error below, and the cylinder velocity at the bottom."""
     fig = fig or Figure(figsize=(10, 8))
     ax_h, ax_e, ax_v = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.3, 1]})
     first = runs[0][1]
     ax_h.plot(first.t_s, first.ground_m, color="0.45", lw=1.2, label="ground under the header tip")
-    ax_h.plot(first.t_s, first.ground_m + first.h_ref_m, color="k", lw=1.0, ls="--", label="target: ground + set point")
+    ax_h.plot(
+        first.t_s,
+        first.ground_m + first.h_ref_m,
+        color="k",
+        lw=1.0,
+        ls="--",
+        label="target: ground + set point",
+    )
     for i, (name, r) in enumerate(runs):
         label = name + (f" (diverged at {r.diverged_at_s:.2f} s)" if r.diverged else "")
         ax_h.plot(r.t_s, r.ground_m + r.h_m, color=f"C{i}", lw=1.4, label=label)
-        ax_e.plot(r.t_s, r.error_m * 100.0, color=f"C{i}", lw=1.1,
-                  label=f"{name}: RMS {100 * r.metrics.rms_error_m:.1f} cm")
+        ax_e.plot(
+            r.t_s,
+            r.error_m * 100.0,
+            color=f"C{i}",
+            lw=1.1,
+            label=f"{name}: RMS {100 * r.metrics.rms_error_m:.1f} cm",
+        )
         ax_v.plot(r.t_s, r.l_c_dot_m_s * 1000.0, color=f"C{i}", lw=1.0)
     band = first.band_m * 100.0
     ax_e.axhspan(-band, band, color="0.9", zorder=0, label=f"+-{band:g} cm band")
@@ -55,8 +69,14 @@ def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> F
     dz = case.build.controller.dead_zone_m
     ax_h.plot(r.t_s, r.h_ref_m, "k--", lw=1.0, label="reference")
     if dz > 0:
-        ax_h.fill_between(r.t_s, r.h_ref_m - dz, r.h_ref_m + dz, color="C2", alpha=0.15,
-                          label=f"dead zone +-{100 * dz:g} cm")
+        ax_h.fill_between(
+            r.t_s,
+            r.h_ref_m - dz,
+            r.h_ref_m + dz,
+            color="C2",
+            alpha=0.15,
+            label=f"dead zone +-{100 * dz:g} cm",
+        )
     ax_h.plot(r.t_s, r.h_m, color="C0", lw=1.6, label="header height (simulated)")
     ax_i.plot(r.t_s, r.current_a, color="C1", lw=1.2, label="valve current command")
     ax_h.set_ylabel("header height above ground (m)")
@@ -66,7 +86,9 @@ def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> F
     for a in (ax_h, ax_i):
         a.grid(True, alpha=0.3)
     delay = case.build.actuator.delay_s
-    ax_h.set_title(title or f"Closed-loop step response of the test bed, delay {delay:g} s (Fig. 7)")
+    ax_h.set_title(
+        title or f"Closed-loop step response of the test bed, delay {delay:g} s (Fig. 7)"
+    )
     fig.tight_layout()
     return fig
 
@@ -76,8 +98,16 @@ def plot_sweep(case: CaseResult, fig: Figure | None = None, title: str = "") -> 
     fig = fig or Figure(figsize=(8.5, 7))
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     s = case.sweep
-    ax_m.semilogx(s.curve_frequency_hz, s.curve_gain_db, color="C0", lw=1.5, label="linear closed loop, exact delay")
-    ax_m.semilogx(s.frequency_hz, s.sim_gain_db, "o", color="C3", ms=5, label="simulated sine sweeps")
+    ax_m.semilogx(
+        s.curve_frequency_hz,
+        s.curve_gain_db,
+        color="C0",
+        lw=1.5,
+        label="linear closed loop, exact delay",
+    )
+    ax_m.semilogx(
+        s.frequency_hz, s.sim_gain_db, "o", color="C3", ms=5, label="simulated sine sweeps"
+    )
     ax_p.semilogx(s.curve_frequency_hz, s.curve_phase_deg, color="C0", lw=1.5)
     ax_p.semilogx(s.frequency_hz, s.sim_phase_deg, "o", color="C3", ms=5)
     ax_m.set_ylabel("magnitude |h / h_ref| (dB)")

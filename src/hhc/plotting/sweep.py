@@ -23,9 +23,21 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_sweep", "write_sweep_figure", "axis_label"]
 
 #: Unit of a key from the suffix of its name (hhc names carry their SI unit), longest first.
-_UNITS = (("_kg_m2", "kg m²"), ("_N_s_m", "N s/m"), ("_N_m", "N/m"), ("_m_s_per_m_s", "(m/s)/(m s)"),
-          ("_m_s_per_m_per_s", "(m/s)/(m/s)"), ("_m_s_per_m", "(m/s)/m"), ("_m_s", "m/s"), ("_hz", "Hz"),
-          ("_kg", "kg"), ("_rad", "rad"), ("_a", "A"), ("_s", "s"), ("_m", "m"))
+_UNITS = (
+    ("_kg_m2", "kg m²"),
+    ("_N_s_m", "N s/m"),
+    ("_N_m", "N/m"),
+    ("_m_s_per_m_s", "(m/s)/(m s)"),
+    ("_m_s_per_m_per_s", "(m/s)/(m/s)"),
+    ("_m_s_per_m", "(m/s)/m"),
+    ("_m_s", "m/s"),
+    ("_hz", "Hz"),
+    ("_kg", "kg"),
+    ("_rad", "rad"),
+    ("_a", "A"),
+    ("_s", "s"),
+    ("_m", "m"),
+)
 
 
 def _unit(path: str) -> str | None:
@@ -46,9 +58,15 @@ def _value_tag(path: str, value: object) -> str:
     return f", {path} = {shown}" + ("" if unit is None else f" {unit}")
 
 
-def _grid_curves(ax_bw, ax_rms, table, x_key: str, group_key: str | None, group_values: list) -> None:
+def _grid_curves(
+    ax_bw, ax_rms, table, x_key: str, group_key: str | None, group_values: list
+) -> None:
     """Bandwidths and RMS error against ``x_key``, one curve per value of ``group_key``."""
-    groups = [(None, table)] if group_key is None else [(v, table[table[group_key] == v]) for v in group_values]
+    groups = (
+        [(None, table)]
+        if group_key is None
+        else [(v, table[table[group_key] == v]) for v in group_values]
+    )
     for i, (value, g) in enumerate(groups):
         g = g.sort_values(x_key, kind="stable")
         tag = "" if value is None else _value_tag(group_key, value).lstrip(", ")
@@ -57,8 +75,14 @@ def _grid_curves(ax_bw, ax_rms, table, x_key: str, group_key: str | None, group_
         ax_rms.plot(g[x_key], 100 * g["rms_error_m"], "o-", color=f"C{i}", label=tag or "RMS error")
         unstable = g[~g["stable"].astype(bool)]
         if len(unstable):
-            ax_bw.plot(unstable[x_key], np.zeros(len(unstable)), "x", color=f"C{i}", ms=9,
-                       label=f"unstable loop {tag}".rstrip())
+            ax_bw.plot(
+                unstable[x_key],
+                np.zeros(len(unstable)),
+                "x",
+                color=f"C{i}",
+                ms=9,
+                label=f"unstable loop {tag}".rstrip(),
+            )
     # line styles name the two bandwidth definitions, colours the curves
     ax_bw.plot([], [], "o-", color="0.3", label="|S| = 0 dB (solid)")
     ax_bw.plot([], [], "^--", color="0.3", label="|S| = -3 dB (dashed)")
@@ -84,7 +108,9 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
         color = table[paths[1]] if len(paths) > 1 else None
         kw = dict(c=color, cmap="viridis") if color is not None else dict(color="C0")
         ax_bw.scatter(table[x_key], table["bandwidth_hz"], marker="o", label="|S| = 0 dB", **kw)
-        ax_bw.scatter(table[x_key], table["bandwidth_3db_hz"], marker="^", label="|S| = -3 dB", **kw)
+        ax_bw.scatter(
+            table[x_key], table["bandwidth_3db_hz"], marker="^", label="|S| = -3 dB", **kw
+        )
         sc = ax_rms.scatter(table[x_key], 100 * table["rms_error_m"], marker="o", **kw)
         if color is not None:
             fig.colorbar(sc, ax=[ax_bw, ax_rms], label=axis_label(paths[1]))
@@ -107,8 +133,10 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     for a in axes[1]:
         a.set_ylabel("RMS height error (cm)")
     plan = run.plan
-    fig.suptitle(f"{plan.spec.name}: {plan.scenario.name}, {plan.case}"
-                 + (f", {plan.spec.controller}" if plan.spec.controller else ""))
+    fig.suptitle(
+        f"{plan.spec.name}: {plan.scenario.name}, {plan.case}"
+        + (f", {plan.spec.controller}" if plan.spec.controller else "")
+    )
     if plan.spec.mode == "grid":
         fig.tight_layout()
     return fig

@@ -13,10 +13,25 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hhc.report.html import render_html
-from hhc.report.study import DEFAULT_SWEEPS, PAPER_EXPERIMENTS, Report, ReportPlan, machine_overrides, run_report
+from hhc.report.study import (
+    DEFAULT_SWEEPS,
+    PAPER_EXPERIMENTS,
+    Report,
+    ReportPlan,
+    machine_overrides,
+    run_report,
+)
 
-__all__ = ["DEFAULT_SWEEPS", "PAPER_EXPERIMENTS", "Report", "ReportPlan", "ReportFiles", "machine_overrides",
-           "run_report", "write_report"]
+__all__ = [
+    "DEFAULT_SWEEPS",
+    "PAPER_EXPERIMENTS",
+    "Report",
+    "ReportPlan",
+    "ReportFiles",
+    "machine_overrides",
+    "run_report",
+    "write_report",
+]
 
 
 @dataclass(frozen=True)
@@ -50,8 +65,9 @@ def write_report(report: Report, out_dir: str | Path) -> ReportFiles:
     for p in png(write_limits_figures(report.limits, fig_dir)):
         figures[p.stem] = p
     for result in report.experiments:
-        figures[f"sim-{result.scenario.name}"] = png(save_figure(scenario_figure(result), fig_dir,
-                                                                 f"sim_{result.scenario.name}"))[0]
+        figures[f"sim-{result.scenario.name}"] = png(
+            save_figure(scenario_figure(result), fig_dir, f"sim_{result.scenario.name}")
+        )[0]
     for j, cmp in enumerate(report.comparisons):
         sub = fig_dir / f"compare_{j}_{cmp.scenario.name}"
         for p in png(write_compare_figures(cmp, sub)):

@@ -64,8 +64,15 @@ def fmt(value: Any, spec: str = ".3f", scale: float = 1.0) -> str:
 class _Cell:
     """A table cell: text, or a number with its JSON key, exact value and format."""
 
-    def __init__(self, value: Any, key: str | None = None, spec: str = ".3f", scale: float = 1.0,
-                 text: str | None = None, css: str | None = None):
+    def __init__(
+        self,
+        value: Any,
+        key: str | None = None,
+        spec: str = ".3f",
+        scale: float = 1.0,
+        text: str | None = None,
+        css: str | None = None,
+    ):
         self.value, self.key, self.spec, self.scale = value, key, spec, scale
         self.text, self.css = text, css
 
@@ -98,16 +105,23 @@ def _table(table_id: str, heads: Sequence[str], rows: Sequence[Sequence[Any]]) -
     for row in rows:
         name = row[0]
         cells = [c if isinstance(c, _Cell) else _Cell(c) for c in row]
-        body.append(f'<tr data-row="{html.escape(str(getattr(name, "value", name)))}">'
-                    + "".join(c.render() for c in cells) + "</tr>")
-    return (f'<div class="table-wrap"><table id="{html.escape(table_id)}"><thead><tr>{head}</tr></thead>'
-            f"<tbody>{''.join(body)}</tbody></table></div>")
+        body.append(
+            f'<tr data-row="{html.escape(str(getattr(name, "value", name)))}">'
+            + "".join(c.render() for c in cells)
+            + "</tr>"
+        )
+    return (
+        f'<div class="table-wrap"><table id="{html.escape(table_id)}"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table></div>"
+    )
 
 
 def _figure(path: Path, caption: str) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return (f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}" '
-            f'data-file="{html.escape(path.name)}"><figcaption>{html.escape(caption)}</figcaption></figure>')
+    return (
+        f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}" '
+        f'data-file="{html.escape(path.name)}"><figcaption>{html.escape(caption)}</figcaption></figure>'
+    )
 
 
 def _p(text: str) -> str:
@@ -120,32 +134,70 @@ def _machine_section(params: MachineParams) -> str:
     for i, r in enumerate(MachineParams.describe()):  # the rows of ``hhc machine --json``
         value = getattr(params, r["key"])
         changed = f"machine.{r['key']}" in changed_keys
-        rows.append([r["key"], _Cell(value, f"parameters.{i}.value", ".6g", css="num bad" if changed else None), r["unit"],
-                     r["source"] + (" (changed by the machine file)" if changed else ""), r["description"]])
-    return (f"<h2 id='machine'>The machine: {html.escape(params.name)}</h2>"
-            + _p("Every parameter of the model, in SI units, with where its value comes from. Values a machine "
-                 "file changed are marked in red.")
-            + _table("machine-table", ["key", "value", "unit", "source", "description"], rows))
+        rows.append(
+            [
+                r["key"],
+                _Cell(value, f"parameters.{i}.value", ".6g", css="num bad" if changed else None),
+                r["unit"],
+                r["source"] + (" (changed by the machine file)" if changed else ""),
+                r["description"],
+            ]
+        )
+    return (
+        f"<h2 id='machine'>The machine: {html.escape(params.name)}</h2>"
+        + _p(
+            "Every parameter of the model, in SI units, with where its value comes from. Values a machine "
+            "file changed are marked in red."
+        )
+        + _table("machine-table", ["key", "value", "unit", "source", "description"], rows)
+    )
 
 
 def _modes_section(limits: dict[str, Any]) -> str:
     rows = []
-    for label, modes, ref in (("pole", limits["poles"], paper.TEXT_POLES), ("zero", limits["zeros"], paper.TEXT_ZEROS)):
+    for label, modes, ref in (
+        ("pole", limits["poles"], paper.TEXT_POLES),
+        ("zero", limits["zeros"], paper.TEXT_ZEROS),
+    ):
         for i, m in enumerate(modes):
             r = ref[i] if i < len(ref) else (None, None)
-            rows.append([f"{label} {i + 1}", _Cell(m["wn_hz"], f"{label}s.{i}.wn_hz"),
-                         _Cell(m["zeta"], f"{label}s.{i}.zeta", ".4f"),
-                         _Cell(r[0], spec="g"), _Cell(r[1], spec="g")])
-    rows.append(["high-frequency gain", _Cell(limits["hf_gain"], "hf_gain", ".4f"), "", _Cell(paper.EQ20_GAIN, spec="g"), ""])
-    unstable = ", ".join(f"{a:.3g} to {b:.3g}" for a, b in limits["p_control_unstable_kp"]) or "none"
-    return ("<h2 id='modes'>Poles and zeros of the plant against the paper's</h2>"
-            + _p(f"Plant: {limits['plant']} (cylinder velocity in m/s to header height in m), actuator model "
-                 f"{limits['actuator']}. Natural frequency |s|/2π in Hz, damping ratio -Re(s)/|s|; the paper's "
-                 "values are those of Sec. IV-B.")
-            + _table("modes-table", ["", "hhc wn (Hz)", "hhc zeta", "paper wn (Hz)", "paper zeta"], rows)
-            + _p(f"P control without delay is unstable for kp between {unstable} (m/s per m): the lightly damped "
-                 "pole and zero pairs sit so close together that the root locus (Fig. 10) crosses into the right "
-                 "half plane between them."))
+            rows.append(
+                [
+                    f"{label} {i + 1}",
+                    _Cell(m["wn_hz"], f"{label}s.{i}.wn_hz"),
+                    _Cell(m["zeta"], f"{label}s.{i}.zeta", ".4f"),
+                    _Cell(r[0], spec="g"),
+                    _Cell(r[1], spec="g"),
+                ]
+            )
+    rows.append(
+        [
+            "high-frequency gain",
+            _Cell(limits["hf_gain"], "hf_gain", ".4f"),
+            "",
+            _Cell(paper.EQ20_GAIN, spec="g"),
+            "",
+        ]
+    )
+    unstable = (
+        ", ".join(f"{a:.3g} to {b:.3g}" for a, b in limits["p_control_unstable_kp"]) or "none"
+    )
+    return (
+        "<h2 id='modes'>Poles and zeros of the plant against the paper's</h2>"
+        + _p(
+            f"Plant: {limits['plant']} (cylinder velocity in m/s to header height in m), actuator model "
+            f"{limits['actuator']}. Natural frequency |s|/2π in Hz, damping ratio -Re(s)/|s|; the paper's "
+            "values are those of Sec. IV-B."
+        )
+        + _table(
+            "modes-table", ["", "hhc wn (Hz)", "hhc zeta", "paper wn (Hz)", "paper zeta"], rows
+        )
+        + _p(
+            f"P control without delay is unstable for kp between {unstable} (m/s per m): the lightly damped "
+            "pole and zero pairs sit so close together that the root locus (Fig. 10) crosses into the right "
+            "half plane between them."
+        )
+    )
 
 
 def _limits_section(limits: dict[str, Any], figures: dict[str, Path]) -> str:
@@ -153,58 +205,131 @@ def _limits_section(limits: dict[str, Any], figures: dict[str, Path]) -> str:
     for i, c in enumerate(limits["cases"]):
         k = f"cases.{i}."
         stable = "yes" if c["stable"] else f"NO ({c['rhp_closed_loop_poles']} RHP poles)"
-        rows.append([c["name"], _Cell(c["kp"], k + "kp", ".4g"), _Cell(c["ki"], k + "ki", ".4g"),
-                     _Cell(c["delay_s"], k + "delay_s", "g"),
-                     _Cell(c["stable"], k + "stable", text=stable, css="text" if c["stable"] else "text bad"),
-                     _Cell(c["bandwidth_hz"], k + "bandwidth_hz"), _Cell(c["bandwidth_3db_hz"], k + "bandwidth_3db_hz"),
-                     _Cell(c["ms"], k + "ms", ".2f"), _Cell(c["gain_margin"], k + "gain_margin", ".2f"),
-                     _Cell(c["phase_margin_deg"], k + "phase_margin_deg", ".1f"),
-                     _Cell(c["delay_margin_s"], k + "delay_margin_s", ".2f")])
+        rows.append(
+            [
+                c["name"],
+                _Cell(c["kp"], k + "kp", ".4g"),
+                _Cell(c["ki"], k + "ki", ".4g"),
+                _Cell(c["delay_s"], k + "delay_s", "g"),
+                _Cell(
+                    c["stable"],
+                    k + "stable",
+                    text=stable,
+                    css="text" if c["stable"] else "text bad",
+                ),
+                _Cell(c["bandwidth_hz"], k + "bandwidth_hz"),
+                _Cell(c["bandwidth_3db_hz"], k + "bandwidth_3db_hz"),
+                _Cell(c["ms"], k + "ms", ".2f"),
+                _Cell(c["gain_margin"], k + "gain_margin", ".2f"),
+                _Cell(c["phase_margin_deg"], k + "phase_margin_deg", ".1f"),
+                _Cell(c["delay_margin_s"], k + "delay_margin_s", ".2f"),
+            ]
+        )
     d = limits["definitions"]
-    out = ("<h2 id='limits'>The limits table</h2>"
-           + _p("The loops of Section IV with the transport delay exact (no Padé approximation). "
-                f"Bandwidth: {d['bandwidth_hz']} (the paper's definition; Eq. 30 with 0.3 s: "
-                f"{paper.TEXT_PI_DELAY_BANDWIDTH_HZ} Hz in the paper); -3 dB: {d['bandwidth_3db_hz']}; "
-                f"Ms: {d['ms']}; GM: {d['gain_margin']}; PM: {d['phase_margin_deg']}; DM: {d['delay_margin_s']}; "
-                f"stable: {d['stable']}. Gains in m/s per m and m/s per m s.")
-           + _table("limits-table", ["case", "kp", "ki", "delay (s)", "stable", "BW 0 dB (Hz)", "BW -3 dB (Hz)",
-                                     "Ms", "GM", "PM (deg)", "DM (s)"], rows))
+    out = (
+        "<h2 id='limits'>The limits table</h2>"
+        + _p(
+            "The loops of Section IV with the transport delay exact (no Padé approximation). "
+            f"Bandwidth: {d['bandwidth_hz']} (the paper's definition; Eq. 30 with 0.3 s: "
+            f"{paper.TEXT_PI_DELAY_BANDWIDTH_HZ} Hz in the paper); -3 dB: {d['bandwidth_3db_hz']}; "
+            f"Ms: {d['ms']}; GM: {d['gain_margin']}; PM: {d['phase_margin_deg']}; DM: {d['delay_margin_s']}; "
+            f"stable: {d['stable']}. Gains in m/s per m and m/s per m s."
+        )
+        + _table(
+            "limits-table",
+            [
+                "case",
+                "kp",
+                "ki",
+                "delay (s)",
+                "stable",
+                "BW 0 dB (Hz)",
+                "BW -3 dB (Hz)",
+                "Ms",
+                "GM",
+                "PM (deg)",
+                "DM (s)",
+            ],
+            rows,
+        )
+    )
     out += "<h2 id='plots'>Root locus, sensitivity and Bode plots</h2>"
     for stem, caption in (
-        ("fig10_root_locus", "Fig. 10: root locus of P control without delay; the closed-loop poles for kp = 0.284 "
-                             "and 150 stay next to the open-loop poles and zeros."),
-        ("fig11_sensitivity_p", "Fig. 11: sensitivity and complementary sensitivity of P control, kp = 0.284, no delay."),
-        ("fig12_sensitivity_pi_delay", "Fig. 12: sensitivity of the PI of Eq. (30) with the exact delay."),
-        ("bode_plant_loop", "Bode plot of the plant and of the loop of Eq. (30) with the exact delay: the delay's "
-                            "phase lag grows without bound, the lightly damped pole-zero pairs show at 1.4-2.1 Hz."),
+        (
+            "fig10_root_locus",
+            "Fig. 10: root locus of P control without delay; the closed-loop poles for kp = 0.284 "
+            "and 150 stay next to the open-loop poles and zeros.",
+        ),
+        (
+            "fig11_sensitivity_p",
+            "Fig. 11: sensitivity and complementary sensitivity of P control, kp = 0.284, no delay.",
+        ),
+        (
+            "fig12_sensitivity_pi_delay",
+            "Fig. 12: sensitivity of the PI of Eq. (30) with the exact delay.",
+        ),
+        (
+            "bode_plant_loop",
+            "Bode plot of the plant and of the loop of Eq. (30) with the exact delay: the delay's "
+            "phase lag grows without bound, the lightly damped pole-zero pairs show at 1.4-2.1 Hz.",
+        ),
     ):
         out += _figure(figures[stem], caption)
     return out
 
 
 def _experiments_section(experiments: list[dict[str, Any]], figures: dict[str, Path]) -> str:
-    out = ("<h2 id='experiments'>The paper's experiments and the three-case block test</h2>"
-           + _p("Closed-loop simulations with the exact delay (fixed 1 ms step): the test bed's step response with "
-                "P control and a dead zone (Fig. 7), the closed-loop Bode plot from sine sweeps (Fig. 9) and the "
-                "block-tracking study of Section V (Figs. 13-15)."))
+    out = "<h2 id='experiments'>The paper's experiments and the three-case block test</h2>" + _p(
+        "Closed-loop simulations with the exact delay (fixed 1 ms step): the test bed's step response with "
+        "P control and a dead zone (Fig. 7), the closed-loop Bode plot from sine sweeps (Fig. 9) and the "
+        "block-tracking study of Section V (Figs. 13-15)."
+    )
     for exp in experiments:
         name = exp["scenario"]
         out += f"<h3>{html.escape(name)} v{exp['version']}</h3>"
         if exp["experiment"] == "sine-sweep":
             c = exp["cases"][0]
-            rows = [[_Cell(f, f"cases.0.frequency_hz.{j}", ".3f"), _Cell(g, f"cases.0.sim_gain_db.{j}", ".2f"),
-                     _Cell(lg, f"cases.0.linear_gain_db.{j}", ".2f"), _Cell(p, f"cases.0.sim_phase_deg.{j}", ".1f"),
-                     _Cell(lp, f"cases.0.linear_phase_deg.{j}", ".1f")]
-                    for j, (f, g, lg, p, lp) in enumerate(zip(c["frequency_hz"], c["sim_gain_db"], c["linear_gain_db"],
-                                                              c["sim_phase_deg"], c["linear_phase_deg"]))]
-            out += _p(f"Largest differences between the simulated sweep and the linear closed loop: "
-                      f"{fmt(c['max_gain_error_db'])} dB in gain and {fmt(c['max_phase_error_deg'], '.2f')} deg in phase.")
-            out += _table(f"sim-{name}", ["f (Hz)", "simulated gain (dB)", "linear gain (dB)", "simulated phase (deg)",
-                                          "linear phase (deg)"], rows)
+            rows = [
+                [
+                    _Cell(f, f"cases.0.frequency_hz.{j}", ".3f"),
+                    _Cell(g, f"cases.0.sim_gain_db.{j}", ".2f"),
+                    _Cell(lg, f"cases.0.linear_gain_db.{j}", ".2f"),
+                    _Cell(p, f"cases.0.sim_phase_deg.{j}", ".1f"),
+                    _Cell(lp, f"cases.0.linear_phase_deg.{j}", ".1f"),
+                ]
+                for j, (f, g, lg, p, lp) in enumerate(
+                    zip(
+                        c["frequency_hz"],
+                        c["sim_gain_db"],
+                        c["linear_gain_db"],
+                        c["sim_phase_deg"],
+                        c["linear_phase_deg"],
+                    )
+                )
+            ]
+            out += _p(
+                f"Largest differences between the simulated sweep and the linear closed loop: "
+                f"{fmt(c['max_gain_error_db'])} dB in gain and {fmt(c['max_phase_error_deg'], '.2f')} deg in phase."
+            )
+            out += _table(
+                f"sim-{name}",
+                [
+                    "f (Hz)",
+                    "simulated gain (dB)",
+                    "linear gain (dB)",
+                    "simulated phase (deg)",
+                    "linear phase (deg)",
+                ],
+                rows,
+            )
         else:
             out += _run_table(f"sim-{name}", exp["cases"], "cases")
-        out += _figure(figures[f"sim-{name}"], f"{name}: height against time (m, s)" if exp["experiment"] == "time"
-                       else f"{name}: closed-loop gain (dB) and phase (deg) against frequency (Hz)")
+        out += _figure(
+            figures[f"sim-{name}"],
+            f"{name}: height against time (m, s)"
+            if exp["experiment"] == "time"
+            else f"{name}: closed-loop gain (dB) and phase (deg) against frequency (Hz)",
+        )
     return out
 
 
@@ -213,49 +338,111 @@ def _run_table(table_id: str, cases: list[dict[str, Any]], prefix: str) -> str:
     for i, c in enumerate(cases):
         k = f"{prefix}.{i}."
         status = f"DIVERGED at {c['diverged_at_s']:.2f} s" if c["diverged"] else "ok"
-        rows.append([c["name"], _Cell(c["rms_error_m"], k + "rms_error_m", ".2f", 100),
-                     _Cell(c["max_error_m"], k + "max_error_m", ".2f", 100),
-                     _Cell(c["share_outside_band"], k + "share_outside_band", ".1f", 100),
-                     _Cell(c["strikes"], k + "strikes", "d"),
-                     _Cell(c["peak_cylinder_velocity_m_s"], k + "peak_cylinder_velocity_m_s", ".1f", 1000),
-                     _Cell(c["valve_reversals"], k + "valve_reversals", "d"),
-                     _Cell(status, css="text bad" if c["diverged"] else "text")])
+        rows.append(
+            [
+                c["name"],
+                _Cell(c["rms_error_m"], k + "rms_error_m", ".2f", 100),
+                _Cell(c["max_error_m"], k + "max_error_m", ".2f", 100),
+                _Cell(c["share_outside_band"], k + "share_outside_band", ".1f", 100),
+                _Cell(c["strikes"], k + "strikes", "d"),
+                _Cell(
+                    c["peak_cylinder_velocity_m_s"], k + "peak_cylinder_velocity_m_s", ".1f", 1000
+                ),
+                _Cell(c["valve_reversals"], k + "valve_reversals", "d"),
+                _Cell(status, css="text bad" if c["diverged"] else "text"),
+            ]
+        )
     band = 100 * cases[0]["band_m"] if cases else 0.0
-    return _table(table_id, ["case", "RMS error (cm)", "max error (cm)", f"outside ±{band:g} cm (%)", "ground strikes",
-                             "peak cylinder speed (mm/s)", "valve reversals", "status"], rows)
+    return _table(
+        table_id,
+        [
+            "case",
+            "RMS error (cm)",
+            "max error (cm)",
+            f"outside ±{band:g} cm (%)",
+            "ground strikes",
+            "peak cylinder speed (mm/s)",
+            "valve reversals",
+            "status",
+        ],
+        rows,
+    )
 
 
 def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Path]) -> str:
-    out = ("<h2 id='compare'>Controllers compared, and the ground speed each allows</h2>"
-           + _p("One row per controller (hhc compare): the feedback loop's bandwidth (|S| = 0 dB), Ms and delay margin "
-                "on the linear model with the exact delay; the nominal run's errors and ground strikes; the worst RMS "
-                "error over seeded perturbations of the machine (header mass and inertia, tire stiffness and damping "
-                "±20 %, delay 0.2-0.4 s, valve 5-15 Hz; the controller stays the nominal design); and the highest "
-                "ground speed that keeps the error within the budget."))
+    out = "<h2 id='compare'>Controllers compared, and the ground speed each allows</h2>" + _p(
+        "One row per controller (hhc compare): the feedback loop's bandwidth (|S| = 0 dB), Ms and delay margin "
+        "on the linear model with the exact delay; the nominal run's errors and ground strikes; the worst RMS "
+        "error over seeded perturbations of the machine (header mass and inertia, tire stiffness and damping "
+        "±20 %, delay 0.2-0.4 s, valve 5-15 Hz; the controller stays the nominal design); and the highest "
+        "ground speed that keeps the error within the budget."
+    )
     for j, cmp in enumerate(comparisons):
         name = cmp["scenario"]
         rows = []
         for i, c in enumerate(cmp["controllers"]):
             k = f"{i}."
             worst = c["worst_rms_error_m"]
-            worst_cell = (_Cell(worst, k + "worst_rms_error_m", ".2f", 100) if worst is not None or not c["unstable_share"]
-                          else _Cell(worst, k + "worst_rms_error_m", text=f"{100 * c['unstable_share']:.0f} % unstable",
-                                     css="text bad"))
-            rms = (_Cell(c["rms_error_m"], k + "rms_error_m", ".2f", 100) if not c["diverged"]
-                   else _Cell(c["rms_error_m"], k + "rms_error_m", text="DIVERGED", css="text bad"))
-            rows.append([c["name"], _Cell(c["bandwidth_hz"], k + "bandwidth_hz"), _Cell(c["ms"], k + "ms", ".2f"),
-                         _Cell(c["delay_margin_s"], k + "delay_margin_s", ".2f"), rms,
-                         _Cell(c["max_error_m"], k + "max_error_m", ".2f", 100), _Cell(c["strikes"], k + "strikes", "d"),
-                         worst_cell, _speed_cell(c, k)])
+            worst_cell = (
+                _Cell(worst, k + "worst_rms_error_m", ".2f", 100)
+                if worst is not None or not c["unstable_share"]
+                else _Cell(
+                    worst,
+                    k + "worst_rms_error_m",
+                    text=f"{100 * c['unstable_share']:.0f} % unstable",
+                    css="text bad",
+                )
+            )
+            rms = (
+                _Cell(c["rms_error_m"], k + "rms_error_m", ".2f", 100)
+                if not c["diverged"]
+                else _Cell(c["rms_error_m"], k + "rms_error_m", text="DIVERGED", css="text bad")
+            )
+            rows.append(
+                [
+                    c["name"],
+                    _Cell(c["bandwidth_hz"], k + "bandwidth_hz"),
+                    _Cell(c["ms"], k + "ms", ".2f"),
+                    _Cell(c["delay_margin_s"], k + "delay_margin_s", ".2f"),
+                    rms,
+                    _Cell(c["max_error_m"], k + "max_error_m", ".2f", 100),
+                    _Cell(c["strikes"], k + "strikes", "d"),
+                    worst_cell,
+                    _speed_cell(c, k),
+                ]
+            )
         out += f"<h3>{html.escape(name)} v{cmp['version']}, {html.escape(cmp['case'])}: budget {html.escape(cmp['budget'])}</h3>"
-        out += _table(f"compare-{name}", ["controller", "BW (Hz)", "Ms", "DM (s)", "RMS (cm)", "max (cm)", "strikes",
-                                          "worst RMS (cm)", "max speed (m/s)"], rows)
-        out += "<ul>" + "".join(f"<li><b>{html.escape(c['name'])}</b>: {html.escape(c['description'])}</li>"
-                                for c in cmp["controllers"]) + "</ul>"
-        for stem, caption in (("compare_traces", "height error against time (cm, s), one trace per controller"),
-                              ("compare_error_distribution", "distribution of the height error (cm)"),
-                              ("compare_speed_error", "share of distance within the band against ground speed (m/s)")):
-            if f"compare-{j}-{stem}" in figures:  # no speed figure when the speed search was skipped
+        out += _table(
+            f"compare-{name}",
+            [
+                "controller",
+                "BW (Hz)",
+                "Ms",
+                "DM (s)",
+                "RMS (cm)",
+                "max (cm)",
+                "strikes",
+                "worst RMS (cm)",
+                "max speed (m/s)",
+            ],
+            rows,
+        )
+        out += (
+            "<ul>"
+            + "".join(
+                f"<li><b>{html.escape(c['name'])}</b>: {html.escape(c['description'])}</li>"
+                for c in cmp["controllers"]
+            )
+            + "</ul>"
+        )
+        for stem, caption in (
+            ("compare_traces", "height error against time (cm, s), one trace per controller"),
+            ("compare_error_distribution", "distribution of the height error (cm)"),
+            ("compare_speed_error", "share of distance within the band against ground speed (m/s)"),
+        ):
+            if (
+                f"compare-{j}-{stem}" in figures
+            ):  # no speed figure when the speed search was skipped
                 out += _figure(figures[f"compare-{j}-{stem}"], f"{name}: {caption}")
     return out
 
@@ -272,27 +459,52 @@ def _speed_cell(c: dict[str, Any], k: str) -> _Cell:
 
 
 def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> str:
-    out = ("<h2 id='whatif'>What-if curves</h2>"
-           + _p("Sweeps of hhc sweep: every point is the scenario case with the swept keys set, its loop analysed with "
-                "the exact delay and its run simulated. two-limits-v1 shows the paper's two limits as curves: the "
-                "bandwidth a re-tuned PI reaches on Eq. (20) against the delay and against the damping of its zeros."))
+    out = "<h2 id='whatif'>What-if curves</h2>" + _p(
+        "Sweeps of hhc sweep: every point is the scenario case with the swept keys set, its loop analysed with "
+        "the exact delay and its run simulated. two-limits-v1 shows the paper's two limits as curves: the "
+        "bandwidth a re-tuned PI reaches on Eq. (20) against the delay and against the damping of its zeros."
+    )
     for s in sweeps:
-        out += f"<h3>{html.escape(s['name'])}: {html.escape(s['scenario'])}, {html.escape(s['case'])}"
+        out += (
+            f"<h3>{html.escape(s['name'])}: {html.escape(s['scenario'])}, {html.escape(s['case'])}"
+        )
         out += f", {html.escape(s['controller'])}</h3>" if s["controller"] else "</h3>"
         rows = []
         for i, r in enumerate(s["rows"]):
             k = f"rows.{i}."
-            rows.append([_Cell(r["point"], k + "point", "d"),
-                         *(_Cell(r[p], k + p, "g") for p in s["parameters"]),
-                         _Cell(r["stable"], k + "stable"), _Cell(r["bandwidth_hz"], k + "bandwidth_hz"),
-                         _Cell(r["bandwidth_3db_hz"], k + "bandwidth_3db_hz"), _Cell(r["ms"], k + "ms", ".2f"),
-                         _Cell(r["delay_margin_s"], k + "delay_margin_s", ".2f"),
-                         _Cell(r["rms_error_m"], k + "rms_error_m", ".2f", 100),
-                         _Cell(r["max_error_m"], k + "max_error_m", ".2f", 100)])
-        out += _figure(figures[f"sweep-{s['name']}"], f"{s['name']}: bandwidth (Hz) and RMS error (cm) against "
-                       + " and ".join(s["parameters"]))
-        out += _table(f"sweep-{s['name']}", ["point", *s["parameters"], "stable", "BW 0 dB (Hz)", "BW -3 dB (Hz)", "Ms",
-                                             "DM (s)", "RMS (cm)", "max (cm)"], rows)
+            rows.append(
+                [
+                    _Cell(r["point"], k + "point", "d"),
+                    *(_Cell(r[p], k + p, "g") for p in s["parameters"]),
+                    _Cell(r["stable"], k + "stable"),
+                    _Cell(r["bandwidth_hz"], k + "bandwidth_hz"),
+                    _Cell(r["bandwidth_3db_hz"], k + "bandwidth_3db_hz"),
+                    _Cell(r["ms"], k + "ms", ".2f"),
+                    _Cell(r["delay_margin_s"], k + "delay_margin_s", ".2f"),
+                    _Cell(r["rms_error_m"], k + "rms_error_m", ".2f", 100),
+                    _Cell(r["max_error_m"], k + "max_error_m", ".2f", 100),
+                ]
+            )
+        out += _figure(
+            figures[f"sweep-{s['name']}"],
+            f"{s['name']}: bandwidth (Hz) and RMS error (cm) against "
+            + " and ".join(s["parameters"]),
+        )
+        out += _table(
+            f"sweep-{s['name']}",
+            [
+                "point",
+                *s["parameters"],
+                "stable",
+                "BW 0 dB (Hz)",
+                "BW -3 dB (Hz)",
+                "Ms",
+                "DM (s)",
+                "RMS (cm)",
+                "max (cm)",
+            ],
+            rows,
+        )
     return out
 
 
@@ -302,15 +514,21 @@ def _binding_section(data: dict[str, Any]) -> str:
         cmp = data["comparisons"][0]
         by_name = {c["name"]: c for c in cmp["controllers"]}
         base = by_name.get("pi-eq30")
-        previews = [c for c in cmp["controllers"] if c["name"].startswith("lookahead") and not c["diverged"]]
+        previews = [
+            c for c in cmp["controllers"] if c["name"].startswith("lookahead") and not c["diverged"]
+        ]
         if base is not None and previews and not base["diverged"]:
             best = min(previews, key=lambda c: c["rms_error_m"])
-            text += (f" Feedback alone cannot get past these limits; preview can: on {cmp['scenario']} "
-                     f"({cmp['case']}) {best['name']} has {100 * best['rms_error_m']:.2f} cm RMS error against "
-                     f"{100 * base['rms_error_m']:.2f} cm for the PI of Eq. (30) "
-                     f"({base['rms_error_m'] / best['rms_error_m']:.1f}x lower).")
-    return ("<h2 id='binding'>What limits this machine</h2>"
-            f"<div class='binding' id='binding-statement'>{_p(text)}</div>")
+            text += (
+                f" Feedback alone cannot get past these limits; preview can: on {cmp['scenario']} "
+                f"({cmp['case']}) {best['name']} has {100 * best['rms_error_m']:.2f} cm RMS error against "
+                f"{100 * base['rms_error_m']:.2f} cm for the PI of Eq. (30) "
+                f"({base['rms_error_m'] / best['rms_error_m']:.1f}x lower)."
+            )
+    return (
+        "<h2 id='binding'>What limits this machine</h2>"
+        f"<div class='binding' id='binding-statement'>{_p(text)}</div>"
+    )
 
 
 def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]) -> str:
@@ -326,20 +544,31 @@ def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]
         _comparison_section(data["comparisons"], figures),
         _sweep_section(data["sweeps"], figures),
     ]
-    toc = ("<nav><ol>"
-           + "".join(f"<li><a href='#{a}'>{html.escape(t)}</a></li>" for a, t in (
-               ("binding", "What limits this machine"), ("machine", "The machine"),
-               ("modes", "Poles and zeros against the paper"), ("limits", "The limits table"),
-               ("plots", "Root locus, sensitivity and Bode plots"), ("experiments", "The paper's experiments"),
-               ("compare", "Controllers and ground speed"), ("whatif", "What-if curves")))
-           + "</ol></nav>")
+    toc = (
+        "<nav><ol>"
+        + "".join(
+            f"<li><a href='#{a}'>{html.escape(t)}</a></li>"
+            for a, t in (
+                ("binding", "What limits this machine"),
+                ("machine", "The machine"),
+                ("modes", "Poles and zeros against the paper"),
+                ("limits", "The limits table"),
+                ("plots", "Root locus, sensitivity and Bode plots"),
+                ("experiments", "The paper's experiments"),
+                ("compare", "Controllers and ground speed"),
+                ("whatif", "What-if curves"),
+            )
+        )
+        + "</ol></nav>"
+    )
     title = f"hhc study report: {params.name}"
-    return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-            f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
-            f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body><main>"
-            f"<h1>{html.escape(title)}</h1>"
-            f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
-            f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
-            f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(plan.plant)}. "
-            f"SI units; frequencies in Hz.</p>"
-            + toc + "".join(sections) + "</main></body></html>")
+    return (
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body><main>"
+        f"<h1>{html.escape(title)}</h1>"
+        f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
+        f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
+        f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(plan.plant)}. "
+        f"SI units; frequencies in Hz.</p>" + toc + "".join(sections) + "</main></body></html>"
+    )

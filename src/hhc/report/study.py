@@ -34,7 +34,14 @@ from hhc.studies.ground_speed import Budget
 from hhc.sweeps import load_sweep, plan_sweep, run_sweep
 from hhc.sweeps.runner import SweepRun
 
-__all__ = ["PAPER_EXPERIMENTS", "DEFAULT_SWEEPS", "ReportPlan", "Report", "machine_overrides", "run_report"]
+__all__ = [
+    "PAPER_EXPERIMENTS",
+    "DEFAULT_SWEEPS",
+    "ReportPlan",
+    "Report",
+    "machine_overrides",
+    "run_report",
+]
 
 #: The paper's experiments, in the order of the paper (Figs. 7, 9 and 13-15).
 PAPER_EXPERIMENTS = ("paper-step", "paper-bode", "paper-blocks")
@@ -70,9 +77,13 @@ class ReportPlan:
     def __post_init__(self) -> None:
         unknown = [c for c in self.controllers if c not in DESIGN_NAMES]
         if unknown:
-            raise InputError(f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}")
+            raise InputError(
+                f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
+            )
         if not self.controllers:
-            raise InputError("--controllers: empty; expected at least one of " + ", ".join(DESIGN_NAMES))
+            raise InputError(
+                "--controllers: empty; expected at least one of " + ", ".join(DESIGN_NAMES)
+            )
         if self.robust_runs < 0:
             raise InputError(f"--robust-runs = {self.robust_runs}: expected a whole number >= 0")
 
@@ -117,7 +128,9 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     compared = [load_scenario(name, plan.scenario_overrides) for name in plan.scenarios]
     for spec, source in compared:
         if spec.experiment != "time":
-            raise InputError(f"--scenario {spec.name}: a {spec.experiment!r} experiment; expected a time experiment")
+            raise InputError(
+                f"--scenario {spec.name}: a {spec.experiment!r} experiment; expected a time experiment"
+            )
     sweeps = []
     for name in plan.sweeps:
         spec, source = load_sweep(name)
@@ -142,9 +155,19 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
         tick(spec.name)
     comparisons = []
     for spec, source in compared:
-        comparisons.append(compare_controllers(
-            spec, source, plan.controllers, plan.scenario_overrides, plan.budget, None, plan.robust_runs,
-            speed=plan.speed, progress=lambda name, i, n, s=spec.name: tick(f"{s}: {name}")))
+        comparisons.append(
+            compare_controllers(
+                spec,
+                source,
+                plan.controllers,
+                plan.scenario_overrides,
+                plan.budget,
+                None,
+                plan.robust_runs,
+                speed=plan.speed,
+                progress=lambda name, i, n, s=spec.name: tick(f"{s}: {name}"),
+            )
+        )
     runs = []
     sweep_dir = Path(out_dir) / "sweeps"
     for sp in sweeps:

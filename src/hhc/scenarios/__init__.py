@@ -36,7 +36,11 @@ def shipped_scenarios() -> dict[str, dict[int, Any]]:
     """{name: {version: resource}} of the scenarios shipped with hhc."""
     out: dict[str, dict[int, Any]] = {}
     for entry in resources.files("hhc.scenarios").joinpath("data").iterdir():
-        m = _VERSIONED.match(entry.name.removesuffix(".toml")) if entry.name.endswith(".toml") else None
+        m = (
+            _VERSIONED.match(entry.name.removesuffix(".toml"))
+            if entry.name.endswith(".toml")
+            else None
+        )
         if m:
             out.setdefault(m["name"], {})[int(m["version"])] = entry
     return out
@@ -59,10 +63,14 @@ def _read(name_or_path: str) -> tuple[str, str]:
         except OSError as err:
             raise InputError(f"scenario file '{path}': cannot be read ({err.strerror})") from None
     names = ", ".join(sorted(shipped))
-    raise InputError(f"scenario {name_or_path!r}: not a shipped scenario ({names}) nor a .toml file")
+    raise InputError(
+        f"scenario {name_or_path!r}: not a shipped scenario ({names}) nor a .toml file"
+    )
 
 
-def load_scenario(name_or_path: str, overrides: dict[str, Any] | None = None) -> tuple[Scenario, str]:
+def load_scenario(
+    name_or_path: str, overrides: dict[str, Any] | None = None
+) -> tuple[Scenario, str]:
     """Read, override (dotted keys) and validate a scenario; returns it and its label."""
     text, source = _read(name_or_path)
     try:

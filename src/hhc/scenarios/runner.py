@@ -18,11 +18,10 @@ from typing import Any
 import control
 import numpy as np
 
-from hhc.errors import InputError
+from hhc import terrain as tr
 from hhc.analysis.limits import plant_tf
-from hhc.controllers.design import Design, design_controller
-from hhc.controllers.pid import PID
 from hhc.controllers.commissioning import DelayIdentification, identify_delay
+from hhc.controllers.design import Design, design_controller
 from hhc.controllers.lookahead import (
     SelfMeasuredGround,
     TerrainMap,
@@ -33,6 +32,8 @@ from hhc.controllers.lookahead import (
     hedged_target,
     preview_targets,
 )
+from hhc.controllers.pid import PID
+from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
 from hhc.models.published import published_plant
@@ -43,7 +44,6 @@ from hhc.scenarios.schema import PlantSpec, Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, LinearPlant, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import NonlinearPlant, linearized, published
 from hhc.sim.result import SimulationResult
-from hhc import terrain as tr
 
 __all__ = ["CaseResult", "SweepResult", "ScenarioResult", "run_scenario", "build_case"]
 
@@ -124,8 +124,11 @@ class CaseResult:
 
     def summary(self) -> dict[str, Any]:
         """Metrics for JSON and tables (SI units in the keys)."""
-        out: dict[str, Any] = {"name": self.name, "plant": self.build.spec.plant.kind,
-                               "delay_s": self.build.actuator.delay_s}
+        out: dict[str, Any] = {
+            "name": self.name,
+            "plant": self.build.spec.plant.kind,
+            "delay_s": self.build.actuator.delay_s,
+        }
         if self.result is not None:
             r = self.result
             m = r.metrics
@@ -174,7 +177,9 @@ class ScenarioResult:
         }
 
 
-def _plant(spec: PlantSpec, params: MachineParams, height_m: float) -> tuple[Plant, control.TransferFunction]:
+def _plant(
+    spec: PlantSpec, params: MachineParams, height_m: float
+) -> tuple[Plant, control.TransferFunction]:
     """The simulation plant and the transfer function the analysis uses for it (for the
     nonlinear model: its linearization at the reference height)."""
     kind = spec.kind
@@ -182,7 +187,9 @@ def _plant(spec: PlantSpec, params: MachineParams, height_m: float) -> tuple[Pla
         from hhc.analysis.linearize import nonlinear_plant
 
         plant = NonlinearPlant(params, height_m=height_m)
-        tf = control.tf(control.minreal(control.tf(nonlinear_plant(params, height_m)), tol=1e-6, verbose=False))
+        tf = control.tf(
+            control.minreal(control.tf(nonlinear_plant(params, height_m)), tol=1e-6, verbose=False)
+        )
         return plant, tf
     if kind == "published":
         return published(spec.zero_damping), published_plant(spec.zero_damping)
@@ -191,7 +198,9 @@ def _plant(spec: PlantSpec, params: MachineParams, height_m: float) -> tuple[Pla
     if kind == "testbed":
         tf = testbed_plant()
         return LinearPlant.from_control(tf, name="test bed (Fig. 5)"), tf
-    raise InputError(f"plant.kind = {kind!r}: expected 'published', 'linearized', 'nonlinear' or 'testbed'")
+    raise InputError(
+        f"plant.kind = {kind!r}: expected 'published', 'linearized', 'nonlinear' or 'testbed'"
+    )
 
 
 def _terrain(spec: Any) -> tr.Terrain | None:
@@ -210,20 +219,29 @@ def _terrain(spec: Any) -> tr.Terrain | None:
     if kind == "swept-sine":
         return tr.SweptSine(**fields)
     if kind == "iso8608":
-        return tr.iso8608_profile(fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"])
+        return tr.iso8608_profile(
+            fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"]
+        )
     if kind == "csv":
-        return tr.read_terrain_csv(fields["path"], distance_unit=fields["distance_unit"],
-                                   elevation_unit=fields["elevation_unit"])
+        return tr.read_terrain_csv(
+            fields["path"],
+            distance_unit=fields["distance_unit"],
+            elevation_unit=fields["elevation_unit"],
+        )
     raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
 
 
-def _design_basis(basis: Scenario, source: str) -> tuple[control.TransferFunction, float, MachineParams]:
+def _design_basis(
+    basis: Scenario, source: str
+) -> tuple[control.TransferFunction, float, MachineParams]:
     params = machine_from_mapping(basis.machine, source=f"{source}: [machine]")
     delay = params.delay_s if basis.actuator.delay_s is None else basis.actuator.delay_s
     return _plant(basis.plant, params, basis.reference.height_m)[1], delay, params
 
 
-def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis: Scenario | None = None) -> CaseBuild:
+def build_case(
+    name: str, spec: Scenario, source: str = "scenario", design_basis: Scenario | None = None
+) -> CaseBuild:
     """Turn a validated case into engine objects; every check runs before any simulation.
 
     A named controller design is made for ``design_basis`` (default: the case itself): its
@@ -248,8 +266,13 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis
         if design_basis is not None:
             design_tf, design_delay, design_machine = _design_basis(design_basis, source)
         try:
-            design = design_controller(c.design, design_tf, design_delay, c.period_s or DEFAULT_DESIGN_PERIOD_S,
-                                       preview=_preview(c.design, c.preview, spec.sensor.seed))
+            design = design_controller(
+                c.design,
+                design_tf,
+                design_delay,
+                c.period_s or DEFAULT_DESIGN_PERIOD_S,
+                preview=_preview(c.design, c.preview, spec.sensor.seed),
+            )
         except (ValueError, RuntimeError) as err:
             raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
         if design.preview is not None:
@@ -257,30 +280,70 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", design_basis
             tire_ground = None
             if p.tire_ground == "self-measured":
                 s = spec.sensor
-                tire_ground = SelfMeasuredGround(s.noise_std_m, s.period_s or spec.dt_s, p.accel_noise_m_s2_rt_hz,
-                                                 p.ground_crossover_hz, s.seed + SELF_MEASURED_SEED_OFFSET)
-            design = dataclasses.replace(design, inverse=p.inverse, filter_s=p.filter_s,
-                                         identify_delay=p.identify_delay, identified_hedge_s=p.identified_hedge_s,
-                                         tire_ground=tire_ground, body_filter_s=_body_filter_s(p))
+                tire_ground = SelfMeasuredGround(
+                    s.noise_std_m,
+                    s.period_s or spec.dt_s,
+                    p.accel_noise_m_s2_rt_hz,
+                    p.ground_crossover_hz,
+                    s.seed + SELF_MEASURED_SEED_OFFSET,
+                )
+            design = dataclasses.replace(
+                design,
+                inverse=p.inverse,
+                filter_s=p.filter_s,
+                identify_delay=p.identify_delay,
+                identified_hedge_s=p.identified_hedge_s,
+                tire_ground=tire_ground,
+                body_filter_s=_body_filter_s(p),
+            )
         controller = _design_config(design, c)
     else:
         controller = ControllerConfig(
-            kind=c.kind, kp_m_s_per_m=c.kp_m_s_per_m, ki_m_s_per_m_s=c.ki_m_s_per_m_s,
-            kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s, derivative_filter_s=c.derivative_filter_s,
-            dead_zone_m=c.dead_zone_m, anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s,
+            kind=c.kind,
+            kp_m_s_per_m=c.kp_m_s_per_m,
+            ki_m_s_per_m_s=c.ki_m_s_per_m_s,
+            kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s,
+            derivative_filter_s=c.derivative_filter_s,
+            dead_zone_m=c.dead_zone_m,
+            anti_windup=c.anti_windup,
+            tracking_time_s=c.tracking_time_s,
             period_s=c.period_s,
         )
     s = spec.sensor
-    sensor = SensorConfig(period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz)
+    sensor = SensorConfig(
+        period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz
+    )
     step = StepConfig(duration_s=spec.duration_s, dt_s=spec.dt_s)
     t = spec.travel
-    travel = tr.Travel.from_machine(params, t.speed_m_s, header_lead_m=t.header_lead_m,
-                                    header_only=t.header_only, start_m=t.start_m)
-    build = CaseBuild(name, spec, params, plant, tf, controller, actuator, sensor, step,
-                      _terrain(spec.terrain), travel, design, design_tf, design_delay, design_machine)
+    travel = tr.Travel.from_machine(
+        params,
+        t.speed_m_s,
+        header_lead_m=t.header_lead_m,
+        header_only=t.header_only,
+        start_m=t.start_m,
+    )
+    build = CaseBuild(
+        name,
+        spec,
+        params,
+        plant,
+        tf,
+        controller,
+        actuator,
+        sensor,
+        step,
+        _terrain(spec.terrain),
+        travel,
+        design,
+        design_tf,
+        design_delay,
+        design_machine,
+    )
     prepare(build.plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
     if spec.experiment == "sine-sweep" and spec.sweep is None:
-        raise InputError(f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)")
+        raise InputError(
+            f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)"
+        )
     return build
 
 
@@ -290,11 +353,25 @@ DEFAULT_DESIGN_PERIOD_S = 0.01
 
 def _preview(name: str, p: Any, seed: int) -> TerrainSensor | TerrainMap | None:
     if name == "lookahead-sensor":
-        return TerrainSensor(p.lead_m, p.sample_rate_hz, p.noise_std_m, p.outlier_rate, p.outlier_height_m,
-                             p.median_window if p.median_window % 2 else p.median_window + 1, seed + 1000)
+        return TerrainSensor(
+            p.lead_m,
+            p.sample_rate_hz,
+            p.noise_std_m,
+            p.outlier_rate,
+            p.outlier_height_m,
+            p.median_window if p.median_window % 2 else p.median_window + 1,
+            seed + 1000,
+        )
     if name == "lookahead-map":
-        return TerrainMap(p.map_resolution_m, p.map_noise_std_m, p.map_bias_m, p.gnss_error_std_m,
-                          p.gnss_correlation_s, p.latency_s, seed + 2000)
+        return TerrainMap(
+            p.map_resolution_m,
+            p.map_noise_std_m,
+            p.map_bias_m,
+            p.gnss_error_std_m,
+            p.gnss_correlation_s,
+            p.latency_s,
+            seed + 2000,
+        )
     return None
 
 
@@ -316,9 +393,14 @@ def _design_config(design: Design, c: Any) -> ControllerConfig:
     if design.pid is not None:
         pid = design.pid
         return ControllerConfig(
-            kind="pid" if pid.kd else "pi", kp_m_s_per_m=pid.kp, ki_m_s_per_m_s=pid.ki,
-            kd_m_s_per_m_per_s=pid.kd, derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
-            anti_windup=c.anti_windup, tracking_time_s=c.tracking_time_s, period_s=c.period_s,
+            kind="pid" if pid.kd else "pi",
+            kp_m_s_per_m=pid.kp,
+            ki_m_s_per_m_s=pid.ki,
+            kd_m_s_per_m_per_s=pid.kd,
+            derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
+            anti_windup=c.anti_windup,
+            tracking_time_s=c.tracking_time_s,
+            period_s=c.period_s,
         )
     return ControllerConfig.from_statespace(design.statespace)
 
@@ -332,9 +414,17 @@ SELF_MEASURED_SEED_OFFSET = 3000
 def commissioning(build: CaseBuild) -> DelayIdentification:
     """The commissioning test of :mod:`hhc.controllers.commissioning` on the case's machine
     (its plant, actuator and height sensor, as simulated), fitted with the design model."""
-    return identify_delay(build.plant, build.actuator, build.sensor, build.controller.period_s, build.travel,
-                          build.spec.reference.height_m, build.design_tf, build.step.dt_s,
-                          build.spec.sensor.seed + COMMISSIONING_SEED_OFFSET)
+    return identify_delay(
+        build.plant,
+        build.actuator,
+        build.sensor,
+        build.controller.period_s,
+        build.travel,
+        build.spec.reference.height_m,
+        build.design_tf,
+        build.step.dt_s,
+        build.spec.sensor.seed + COMMISSIONING_SEED_OFFSET,
+    )
 
 
 def feedforward_series(build: CaseBuild) -> np.ndarray | None:
@@ -378,7 +468,8 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
         from hhc.analysis.linearize import linearize
 
         tires = linearize(build.spec.reference.height_m, build.design_machine).ss[
-            "h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]]
+            "h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]
+        ]
         lead, base = build.travel.header_lead_m, build.travel.wheelbase_m
 
         def body_at(h: float) -> np.ndarray:
@@ -386,9 +477,13 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
             # heave will cause, predicted from the ground under the tires
             z = []
             for offset in (-lead, -lead - base):
-                previewed = preview_targets(design.preview, build.terrain, t, x_h, v, h, offset_m=offset)
+                previewed = preview_targets(
+                    design.preview, build.terrain, t, x_h, v, h, offset_m=offset
+                )
                 if design.tire_ground is not None:
-                    previewed = design.tire_ground.estimate(build.terrain, t, x_h, x_h + v * h + offset, previewed)
+                    previewed = design.tire_ground.estimate(
+                        build.terrain, t, x_h, x_h + v * h + offset, previewed
+                    )
                 z.append(previewed)
             return body_motion_prediction(tires, z[0], z[1], dt)
 
@@ -408,11 +503,15 @@ def loop_parts(build: CaseBuild) -> tuple[PID, DelayedTF]:
     """The case's P/PI/PID controller as a :class:`PID` and its actuator path A (delay and
     optional valve, velocity command -> cylinder velocity) for the linear analysis."""
     c = build.controller
-    pid = PID(c.kp_m_s_per_m, c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
-              c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
-              c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0)
-    act = velocity_command_path(build.machine, "valve" if build.actuator.valve else "delay",
-                                delay_s=build.actuator.delay_s)
+    pid = PID(
+        c.kp_m_s_per_m,
+        c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
+        c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
+        c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0,
+    )
+    act = velocity_command_path(
+        build.machine, "valve" if build.actuator.valve else "delay", delay_s=build.actuator.delay_s
+    )
     return pid, act
 
 
@@ -438,11 +537,16 @@ def _run_sweep(build: CaseBuild, progress: Progress | None) -> SweepResult:
     for i, f in enumerate(freqs):
         settle = max(sw.settle_cycles / f, sw.settle_min_s)
         duration = settle + sw.measure_cycles / f
-        step = StepConfig(duration_s=round(duration / build.step.dt_s) * build.step.dt_s, dt_s=build.step.dt_s)
+        step = StepConfig(
+            duration_s=round(duration / build.step.dt_s) * build.step.dt_s, dt_s=build.step.dt_s
+        )
         loop = prepare(build.plant, build.controller, build.actuator, build.sensor, step)
         amp = sw.amplitude_m
-        res = loop.run(lambda t, f=f: h0 + amp * np.sin(2 * np.pi * f * t), seed=build.spec.sensor.seed,
-                       band_m=build.spec.band_m)
+        res = loop.run(
+            lambda t, f=f: h0 + amp * np.sin(2 * np.pi * f * t),
+            seed=build.spec.sensor.seed,
+            band_m=build.spec.band_m,
+        )
         if res.diverged:
             div.append(res.diverged_at_s)
             gains.append(np.nan)
@@ -466,8 +570,17 @@ def _run_sweep(build: CaseBuild, progress: Progress | None) -> SweepResult:
     lin_phase = phase_dense[at]
     # put the simulated phase on the same branch as the linear one
     sim_phase = lin_phase + ((np.asarray(phases) - lin_phase + 180.0) % 360.0 - 180.0)
-    return SweepResult(freqs, np.asarray(gains), sim_phase, 20 * np.log10(np.abs(t_dense[at])), lin_phase,
-                       tuple(div), dense, 20 * np.log10(np.abs(t_dense)), phase_dense)
+    return SweepResult(
+        freqs,
+        np.asarray(gains),
+        sim_phase,
+        20 * np.log10(np.abs(t_dense[at])),
+        lin_phase,
+        tuple(div),
+        dense,
+        20 * np.log10(np.abs(t_dense)),
+        phase_dense,
+    )
 
 
 def run_scenario(
@@ -498,8 +611,14 @@ def run_scenario(
             loop = prepare(b.plant, b.controller, b.actuator, b.sensor, b.step)
             ff = feedforward_series(b)
             extra = {} if ff is None else {"feedforward_m_s": ff}
-            res = loop.run(_reference(b.spec), b.terrain, b.travel, seed=b.spec.sensor.seed, band_m=b.spec.band_m,
-                           **extra)
+            res = loop.run(
+                _reference(b.spec),
+                b.terrain,
+                b.travel,
+                seed=b.spec.sensor.seed,
+                band_m=b.spec.band_m,
+                **extra,
+            )
             results.append(CaseResult(b.name, b, result=res))
             if progress:
                 progress(b.name, 1, 1)

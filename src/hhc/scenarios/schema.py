@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
@@ -44,23 +44,30 @@ class PlantSpec(_Spec):
 
     kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
     zero_damping: float | None = Field(
-        None, gt=0, lt=1,
+        None,
+        gt=0,
+        lt=1,
         description="what-if for kind = 'published': both zero pairs of Eq. (20) at this damping ratio "
-                    "(Eq. 20: 0.114 and 0.089), at their own natural frequencies")
+        "(Eq. 20: 0.114 and 0.089), at their own natural frequencies",
+    )
 
     @field_validator("zero_damping")
     @classmethod
     def _published_only(cls, value: float | None, info: ValidationInfo) -> float | None:
         kind = info.data.get("kind")
         if value is not None and kind != "published":
-            raise ValueError(f"plant.kind = 'published' with it (not {kind!r}): the what-if moves Eq. (20)'s zeros")
+            raise ValueError(
+                f"plant.kind = 'published' with it (not {kind!r}): the what-if moves Eq. (20)'s zeros"
+            )
         return value
 
 
 class ActuatorSpec(_Spec):
     """Valve and cylinder (Eqs. 21-23). Unset limits mean none."""
 
-    delay_s: NonNegFloat | None = Field(None, description="transport delay T, s; default the machine's delay_s")
+    delay_s: NonNegFloat | None = Field(
+        None, description="transport delay T, s; default the machine's delay_s"
+    )
     valve: bool = Field(False, description="include the second-order valve of Eq. (22)")
     current_limit_a: PositiveFloat | None = None
     velocity_limit_m_s: PositiveFloat | None = None
@@ -102,7 +109,9 @@ class PreviewSpec(_Spec):
     body_filter_s: PositiveFloat | None = None
 
 
-DesignName = Literal["pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"]
+DesignName = Literal[
+    "pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"
+]
 
 
 class ControllerSpec(_Spec):
@@ -195,7 +204,7 @@ class CsvTerrain(_Spec):
 
 
 TerrainSpec = Annotated[
-    Union[FlatTerrain, BlocksTerrain, StepTerrain, RampTerrain, SineTerrain, SweptSineTerrain, IsoTerrain, CsvTerrain],
+    FlatTerrain | BlocksTerrain | StepTerrain | RampTerrain | SineTerrain | SweptSineTerrain | IsoTerrain | CsvTerrain,
     Field(discriminator="kind"),
 ]
 
@@ -205,7 +214,8 @@ class TravelSpec(_Spec):
 
     speed_m_s: NonNegFloat = 1.0
     header_only: bool = Field(
-        True, description="tires on level ground, only the header follows the terrain (the block test)"
+        True,
+        description="tires on level ground, only the header follows the terrain (the block test)",
     )
     header_lead_m: NonNegFloat = 3.0
     start_m: float = 0.0
@@ -251,7 +261,10 @@ class Scenario(_Spec):
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(
-        self, source: str = "scenario", overrides: dict[str, Any] | None = None, case: str | None = None
+        self,
+        source: str = "scenario",
+        overrides: dict[str, Any] | None = None,
+        case: str | None = None,
     ) -> tuple[str, Scenario]:
         """(name, scenario) of one case, by name (default: the last case)."""
         specs = dict(self.case_specs(source, overrides))
@@ -363,7 +376,9 @@ def apply_overrides(data: dict[str, Any], overrides: dict[str, Any], source: str
             if child is None:
                 child = node[part] = {}
             if not isinstance(child, dict):
-                raise InputError(f"{source}: key '{key}': '{part}' is a value, not a table; expected a key path into a table")
+                raise InputError(
+                    f"{source}: key '{key}': '{part}' is a value, not a table; expected a key path into a table"
+                )
             node = child
         node[parts[-1]] = value
     return out

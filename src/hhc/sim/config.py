@@ -117,9 +117,13 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
-            raise InputError(f"controller kind = {self.kind!r}: expected one of {sorted(CONTROLLER_KINDS)}")
+            raise InputError(
+                f"controller kind = {self.kind!r}: expected one of {sorted(CONTROLLER_KINDS)}"
+            )
         if self.anti_windup not in ANTI_WINDUP_KINDS:
-            raise InputError(f"anti_windup = {self.anti_windup!r}: expected one of {sorted(ANTI_WINDUP_KINDS)}")
+            raise InputError(
+                f"anti_windup = {self.anti_windup!r}: expected one of {sorted(ANTI_WINDUP_KINDS)}"
+            )
         check_number("kp_m_s_per_m", self.kp_m_s_per_m)
         check_number("ki_m_s_per_m_s", self.ki_m_s_per_m_s)
         check_number("kd_m_s_per_m_per_s", self.kd_m_s_per_m_per_s)
@@ -131,31 +135,43 @@ class ControllerConfig:
         if self.kind == "lti":
             self._check_lti()
         elif self.lti_a or self.lti_b or self.lti_c or self.lti_d:
-            raise InputError(f"controller kind = {self.kind!r} with lti_a/lti_b/lti_c/lti_d: expected kind 'lti'")
+            raise InputError(
+                f"controller kind = {self.kind!r} with lti_a/lti_b/lti_c/lti_d: expected kind 'lti'"
+            )
 
     def _check_lti(self) -> None:
         label = f"lti controller {self.name!r}" if self.name else "lti controller"
         if self.dead_zone_m > 0.0:
-            raise InputError(f"{label}: dead_zone_m = {self.dead_zone_m!r}; expected 0 (no dead zone with kind 'lti')")
+            raise InputError(
+                f"{label}: dead_zone_m = {self.dead_zone_m!r}; expected 0 (no dead zone with kind 'lti')"
+            )
         if self.period_s is None:
-            raise InputError(f"{label}: period_s = None; expected the sample period of its discrete matrices, s")
+            raise InputError(
+                f"{label}: period_s = None; expected the sample period of its discrete matrices, s"
+            )
         mats = {}
         for key in ("a", "b", "c", "d"):
             raw = getattr(self, f"lti_{key}")
             try:
                 m = np.array(raw, dtype=float)
             except (TypeError, ValueError):
-                raise InputError(f"{label}: matrix {key.upper()} = {raw!r}; expected a 2-D array of numbers") from None
+                raise InputError(
+                    f"{label}: matrix {key.upper()} = {raw!r}; expected a 2-D array of numbers"
+                ) from None
             if m.ndim == 1 and m.size == 0:
                 m = m.reshape(0, 0)  # no rows: A and B of a controller without states
             if m.ndim != 2:
                 raise InputError(f"{label}: matrix {key.upper()} has shape {m.shape}; expected 2-D")
             if not np.all(np.isfinite(m)):
-                raise InputError(f"{label}: matrix {key.upper()} has non-finite entries; expected finite")
+                raise InputError(
+                    f"{label}: matrix {key.upper()} has non-finite entries; expected finite"
+                )
             mats[key] = m
         d = mats["d"]
         if d.shape not in ((1, 1), (1, 2)):
-            raise InputError(f"{label}: D has shape {d.shape}; expected (1, 1) (input e) or (1, 2) (inputs e, w_abs)")
+            raise InputError(
+                f"{label}: D has shape {d.shape}; expected (1, 1) (input e) or (1, 2) (inputs e, w_abs)"
+            )
         n, m_in = mats["a"].shape[0], d.shape[1]
         for key, shape in (("a", (n, n)), ("b", (n, m_in)), ("c", (1, n))):
             got = mats[key].shape
@@ -210,22 +226,34 @@ class ControllerConfig:
         name : str
             A label.
         """
+
         def rows(x: object, column: bool = False) -> tuple[tuple[float, ...], ...]:
             try:
                 arr = np.asarray(x, dtype=float)
             except (TypeError, ValueError):
-                raise InputError(f"lti controller {name!r}: matrix {x!r}; expected an array of numbers") from None
+                raise InputError(
+                    f"lti controller {name!r}: matrix {x!r}; expected an array of numbers"
+                ) from None
             if arr.ndim == 0:
                 arr = arr.reshape(1, 1)
             elif arr.ndim == 1:
                 arr = arr.reshape(-1, 1) if column else arr.reshape(1, -1)
             if arr.ndim != 2:
-                raise InputError(f"lti controller {name!r}: a matrix has shape {arr.shape}; expected 2-D")
+                raise InputError(
+                    f"lti controller {name!r}: a matrix has shape {arr.shape}; expected 2-D"
+                )
             return tuple(tuple(float(v) for v in row) for row in arr)
 
         return cls(
-            kind="lti", kp_m_s_per_m=0.0, ki_m_s_per_m_s=0.0, period_s=period_s,
-            lti_a=rows(a), lti_b=rows(b, column=True), lti_c=rows(c), lti_d=rows(d), name=name,
+            kind="lti",
+            kp_m_s_per_m=0.0,
+            ki_m_s_per_m_s=0.0,
+            period_s=period_s,
+            lti_a=rows(a),
+            lti_b=rows(b, column=True),
+            lti_c=rows(c),
+            lti_d=rows(d),
+            name=name,
         )
 
     @classmethod
@@ -238,7 +266,9 @@ class ControllerConfig:
         import control
 
         if not isinstance(sys, control.StateSpace):
-            raise InputError(f"controller system = {type(sys).__name__}: expected a discrete python-control StateSpace")
+            raise InputError(
+                f"controller system = {type(sys).__name__}: expected a discrete python-control StateSpace"
+            )
         dt = sys.dt
         if dt is None or isinstance(dt, bool) or not (isinstance(dt, (int, float)) and dt > 0):
             raise InputError(
@@ -252,13 +282,27 @@ class ControllerConfig:
         n = sys.nstates
         a = np.asarray(sys.A, dtype=float).reshape(n, n)
         b = np.asarray(sys.B, dtype=float).reshape(n, sys.ninputs)
-        return cls.lti(a, b, np.asarray(sys.C).reshape(1, n), np.asarray(sys.D).reshape(1, sys.ninputs),
-                       float(dt), name=str(sys.name) if name is None else name)
+        return cls.lti(
+            a,
+            b,
+            np.asarray(sys.C).reshape(1, n),
+            np.asarray(sys.D).reshape(1, sys.ninputs),
+            float(dt),
+            name=str(sys.name) if name is None else name,
+        )
 
     @classmethod
-    def p(cls, kp_m_s_per_m: float, dead_zone_m: float = 0.0, period_s: float | None = None) -> ControllerConfig:
+    def p(
+        cls, kp_m_s_per_m: float, dead_zone_m: float = 0.0, period_s: float | None = None
+    ) -> ControllerConfig:
         """P control with a position dead zone (Section III-A, Fig. 7)."""
-        return cls(kind="p", kp_m_s_per_m=kp_m_s_per_m, ki_m_s_per_m_s=0.0, dead_zone_m=dead_zone_m, period_s=period_s)
+        return cls(
+            kind="p",
+            kp_m_s_per_m=kp_m_s_per_m,
+            ki_m_s_per_m_s=0.0,
+            dead_zone_m=dead_zone_m,
+            period_s=period_s,
+        )
 
     @classmethod
     def pi(cls, kp_m_s_per_m: float, ki_m_s_per_m_s: float, **kwargs: object) -> ControllerConfig:
@@ -287,7 +331,9 @@ class ControllerConfig:
             return None
         a, b, c, d = self.lti_matrices
         head = [float(a.shape[0]), float(d.shape[1])]
-        return np.ascontiguousarray(np.concatenate([head, a.ravel(), b.ravel(), c.ravel(), d.ravel()]), dtype=np.float64)
+        return np.ascontiguousarray(
+            np.concatenate([head, a.ravel(), b.ravel(), c.ravel(), d.ravel()]), dtype=np.float64
+        )
 
 
 @dataclass(frozen=True)
@@ -336,7 +382,9 @@ class ActuatorConfig:
         check_number("valve_bandwidth_hz", self.valve_bandwidth_hz, low=0.0, strict=True)
         check_number("valve_damping", self.valve_damping, low=0.0, strict=True)
         check_number("current_limit_a", self.current_limit_a, low=0.0, strict=True, allow_inf=True)
-        check_number("velocity_limit_m_s", self.velocity_limit_m_s, low=0.0, strict=True, allow_inf=True)
+        check_number(
+            "velocity_limit_m_s", self.velocity_limit_m_s, low=0.0, strict=True, allow_inf=True
+        )
         check_number("dead_band_a", self.dead_band_a, low=0.0)
 
     @classmethod
@@ -359,7 +407,8 @@ class ActuatorConfig:
     def packed(self) -> np.ndarray:
         """Flat array for the kernel: k_hydr, current limit, dead band, velocity limit."""
         return np.array(
-            [self.k_hydr_m_s_A, self.current_limit_a, self.dead_band_a, self.velocity_limit_m_s], dtype=np.float64
+            [self.k_hydr_m_s_A, self.current_limit_a, self.dead_band_a, self.velocity_limit_m_s],
+            dtype=np.float64,
         )
 
 
@@ -428,7 +477,9 @@ class StepConfig:
         check_number("dt_s", self.dt_s, low=0.0, strict=True)
         check_number("divergence_bound_m", self.divergence_bound_m, low=0.0, strict=True)
         if self.duration_s / self.dt_s > 5e8:
-            raise InputError(f"duration_s / dt_s = {self.duration_s / self.dt_s:.3g}: expected at most 5e8 steps")
+            raise InputError(
+                f"duration_s / dt_s = {self.duration_s / self.dt_s:.3g}: expected at most 5e8 steps"
+            )
 
     @property
     def n_steps(self) -> int:

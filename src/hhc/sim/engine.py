@@ -42,9 +42,9 @@ import control
 import numpy as np
 
 from hhc.errors import InputError
+from hhc.params.machine import MachineParams
 from hhc.sim import kernel
 from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, integer_ratio
-from hhc.params.machine import MachineParams
 from hhc.sim.plant import (
     PLANT_LINEAR_RK4,
     PLANT_LINEAR_ZOH,
@@ -66,7 +66,9 @@ Reference = float | np.ndarray | Callable[[np.ndarray], np.ndarray]
 
 
 Plant = LinearPlant | NonlinearPlant
-_PLANT_NAMES = "'published', 'linearized', 'nonlinear', a LinearPlant, a NonlinearPlant or a linear system"
+_PLANT_NAMES = (
+    "'published', 'linearized', 'nonlinear', a LinearPlant, a NonlinearPlant or a linear system"
+)
 
 
 def as_plant(plant: Plant | control.LTI | str) -> Plant:
@@ -175,7 +177,9 @@ class Loop:
             zeros = np.zeros_like(t)
             return GroundSeries(t, x_h, zeros, zeros, zeros)
         if travel is None:
-            raise InputError("travel = None with a terrain: expected a hhc.terrain.Travel (ground speed and geometry)")
+            raise InputError(
+                "travel = None with a terrain: expected a hhc.terrain.Travel (ground speed and geometry)"
+            )
         return travel.ground(terrain, t)
 
     def _ground_inputs(self, ground: GroundSeries) -> np.ndarray:
@@ -191,7 +195,9 @@ class Loop:
         """True if the controller reads the header tip's absolute vertical velocity (two-input lti)."""
         return self.controller.n_inputs == 2
 
-    def _noise(self, seed: int | np.random.Generator | None) -> tuple[np.ndarray, np.ndarray | None]:
+    def _noise(
+        self, seed: int | np.random.Generator | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Sensor noise of one run: height (m) and, for a loop that measures it, absolute tip
         velocity (m/s; else None). Both come from ``seed``; the velocity noise from
         a child stream (``Generator.spawn``), so the height noise is the same as without it."""
@@ -260,17 +266,38 @@ class Loop:
         self._initial_height(initial_height_m)
         h_ref = self.reference_series(reference_m)
         ground = self.ground_series(terrain, travel)
-        h0 = float(h_ref[0] + ground.z_header_m[0]) if initial_height_m is None else float(initial_height_m)
+        h0 = (
+            float(h_ref[0] + ground.z_header_m[0])
+            if initial_height_m is None
+            else float(initial_height_m)
+        )
         n = self.step.n_steps
         out = np.empty((kernel.N_CHANNELS, n + 1))
         run = kernel.run_loop_nonlinear if self.nonlinear else kernel.run_loop
         ff = self.feedforward_series(feedforward_m_s)
         noise_h, noise_w = self._noise(seed)
         n_rec, div = run(
-            self.dims, self.pp, self.ctrl, self.lti, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
-            self.delay_steps, n, self.step.dt_s, h_ref, np.ascontiguousarray(ground.z_header_m),
-            self._ground_inputs(ground), noise_h, noise_w, ff, h0, self.x0,
-            self.step.divergence_bound_m, out,
+            self.dims,
+            self.pp,
+            self.ctrl,
+            self.lti,
+            self.act,
+            self.ctrl_every,
+            self.sensor_every,
+            self.sensor_a,
+            self.delay_steps,
+            n,
+            self.step.dt_s,
+            h_ref,
+            np.ascontiguousarray(ground.z_header_m),
+            self._ground_inputs(ground),
+            noise_h,
+            noise_w,
+            ff,
+            h0,
+            self.x0,
+            self.step.divergence_bound_m,
+            out,
         )
         return SimulationResult(
             t_s=ground.t_s[:n_rec],
@@ -320,7 +347,9 @@ class Loop:
         if len(seeds) != n_runs:
             raise InputError(f"seeds has {len(seeds)} entries; expected one per terrain ({n_runs})")
         if feedforwards is not None and len(feedforwards) != n_runs:
-            raise InputError(f"feedforwards has {len(feedforwards)} entries; expected one per terrain ({n_runs}) or None")
+            raise InputError(
+                f"feedforwards has {len(feedforwards)} entries; expected one per terrain ({n_runs}) or None"
+            )
         has_ff = feedforwards is not None and any(f is not None for f in feedforwards)
         h_ref = self.reference_series(reference_m)
         n = self.step.n_steps
@@ -337,7 +366,12 @@ class Loop:
         h0_buf = np.empty(chunk)
         for lo in range(0, n_runs, chunk):
             hi = min(n_runs, lo + chunk)
-            g_h, g_w, noise, h0s = g_h_buf[: hi - lo], g_w_buf[: hi - lo], noise_buf[: hi - lo], h0_buf[: hi - lo]
+            g_h, g_w, noise, h0s = (
+                g_h_buf[: hi - lo],
+                g_w_buf[: hi - lo],
+                noise_buf[: hi - lo],
+                h0_buf[: hi - lo],
+            )
             noise_w = None if noise_w_buf is None else noise_w_buf[: hi - lo]
             ff = None if ff_buf is None else ff_buf[: hi - lo]
             for i in range(lo, hi):
@@ -353,14 +387,37 @@ class Loop:
                 if self.nonlinear:
                     h0s[i - lo] = 0.0  # the kernel takes its datum from the plant's equilibrium
                 else:
-                    h0s[i - lo] = h_ref[0] + ground.z_header_m[0] if initial_height_m is None else initial_height_m
+                    h0s[i - lo] = (
+                        h_ref[0] + ground.z_header_m[0]
+                        if initial_height_m is None
+                        else initial_height_m
+                    )
             if not np.all(h0s == h0s[0]):
                 # the kernel shares one datum per call; shift each run's ground instead
                 g_h -= (h0s - h0s[0])[:, None]
             m, d = kernel.run_batch(
-                self.dims, self.pp, self.ctrl, self.lti, self.act, self.ctrl_every, self.sensor_every, self.sensor_a,
-                self.delay_steps, n, self.step.dt_s, h_ref, g_h, g_w, noise, noise_w, ff, float(h0s[0]), x0,
-                self.step.divergence_bound_m, band_m, kernel.numba_threads(),
+                self.dims,
+                self.pp,
+                self.ctrl,
+                self.lti,
+                self.act,
+                self.ctrl_every,
+                self.sensor_every,
+                self.sensor_a,
+                self.delay_steps,
+                n,
+                self.step.dt_s,
+                h_ref,
+                g_h,
+                g_w,
+                noise,
+                noise_w,
+                ff,
+                float(h0s[0]),
+                x0,
+                self.step.divergence_bound_m,
+                band_m,
+                kernel.numba_threads(),
             )
             metrics[lo:hi] = m
             diverged_at[lo:hi] = d
@@ -398,12 +455,16 @@ def prepare(
     step = step or StepConfig()
     dt = step.dt_s
     if isinstance(plant, LinearPlant) and float(plant.d[0, 0]) != 0.0:
-        raise InputError(f"plant {plant.name}: D = {plant.d[0, 0]!r}; expected a strictly proper plant (D = 0)")
+        raise InputError(
+            f"plant {plant.name}: D = {plant.d[0, 0]!r}; expected a strictly proper plant (D = 0)"
+        )
     ctrl_every = integer_ratio("controller period_s", controller.period_s or dt, dt)
     sensor_every = integer_ratio("sensor period_s", sensor.period_s or dt, dt)
     delay_steps = 0 if actuator.delay_s == 0 else integer_ratio("delay_s", actuator.delay_s, dt)
     if step.plant_kind not in (PLANT_LINEAR_ZOH, PLANT_LINEAR_RK4):
-        raise InputError(f"plant_kind = {step.plant_kind!r}: expected {PLANT_LINEAR_ZOH} or {PLANT_LINEAR_RK4}")
+        raise InputError(
+            f"plant_kind = {step.plant_kind!r}: expected {PLANT_LINEAR_ZOH} or {PLANT_LINEAR_RK4}"
+        )
     valve_omega = actuator.valve_omega_rad_s if actuator.valve else None
     if isinstance(plant, NonlinearPlant):
         dims, pp, x0 = pack_nonlinear(plant, valve_omega, actuator.valve_damping)

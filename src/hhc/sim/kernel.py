@@ -42,8 +42,15 @@ from hhc.models.kinematics import gamma_of_l_c
 from hhc.models.multibody import PARAM_NAMES, tip_height_scalar, velocity_rhs_scalar
 
 __all__ = [
-    "run_loop", "run_loop_nonlinear", "run_any", "run_batch", "loop_metrics", "strike_indices", "tip_rate_scalar",
-    "N_CHANNELS", "METRIC_NAMES",
+    "run_loop",
+    "run_loop_nonlinear",
+    "run_any",
+    "run_batch",
+    "loop_metrics",
+    "strike_indices",
+    "tip_rate_scalar",
+    "N_CHANNELS",
+    "METRIC_NAMES",
 ]
 
 CH_H = 0  # height above ground, m
@@ -145,8 +152,28 @@ def _valve_chain(u, k_hydr, i_lim, dead_band, v_lim):
 
 
 @njit(cache=True)
-def _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track,
-             k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff):
+def _command(
+    err,
+    meas,
+    first,
+    integral,
+    d_term,
+    meas_prev,
+    c_kind,
+    kp,
+    ki,
+    kd,
+    t_filt,
+    dead_zone,
+    aw,
+    t_track,
+    k_hydr,
+    i_lim,
+    dead_band,
+    v_lim,
+    t_ctrl,
+    ff,
+):
     """One controller sample: error -> valve current -> velocity command (Eqs. 21-23).
 
     Scalars in, scalars out (no array arguments, so the call costs nothing per step).
@@ -210,8 +237,21 @@ def _lti_sample(lti, xc, xcn, err, w_meas):
 def _controller_params(ctrl, act, ctrl_every, dt):
     """The packed controller and actuator as scalars (module docstring): (c_kind, kp, ki, kd,
     t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl)."""
-    return (int(ctrl[0]), ctrl[1], ctrl[2], ctrl[3], ctrl[4], ctrl[5], int(ctrl[6]), ctrl[7],
-            act[0], act[1], act[2], act[3], ctrl_every * dt)
+    return (
+        int(ctrl[0]),
+        ctrl[1],
+        ctrl[2],
+        ctrl[3],
+        ctrl[4],
+        ctrl[5],
+        int(ctrl[6]),
+        ctrl[7],
+        act[0],
+        act[1],
+        act[2],
+        act[3],
+        ctrl_every * dt,
+    )
 
 
 @njit(cache=True, inline="always")
@@ -223,16 +263,60 @@ def _sense(h, noise_k, first, meas, sensor_a):
 
 
 @njit(cache=True, inline="always")
-def _controller_sample(lti, xc, xcn, err, meas, w_meas, ff_k, first, integral, d_term, meas_prev, c_kind, kp, ki,
-                       kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl):
+def _controller_sample(
+    lti,
+    xc,
+    xcn,
+    err,
+    meas,
+    w_meas,
+    ff_k,
+    first,
+    integral,
+    d_term,
+    meas_prev,
+    c_kind,
+    kp,
+    ki,
+    kd,
+    t_filt,
+    dead_zone,
+    aw,
+    t_track,
+    k_hydr,
+    i_lim,
+    dead_band,
+    v_lim,
+    t_ctrl,
+):
     """One controller sample, the lti controller or the P/PI/PID of :func:`_command`:
     returns ``(v_cmd, current, integral, d_term, meas_prev)``."""
     if lti is not None:
         u_c = _plus(_lti_sample(lti, xc, xcn, err, w_meas), ff_k)
         v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
         return v_cmd, current, integral, d_term, meas_prev
-    return _command(err, meas, first, integral, d_term, meas_prev, c_kind, kp, ki, kd, t_filt, dead_zone, aw,
-                    t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl, ff_k)
+    return _command(
+        err,
+        meas,
+        first,
+        integral,
+        d_term,
+        meas_prev,
+        c_kind,
+        kp,
+        ki,
+        kd,
+        t_filt,
+        dead_zone,
+        aw,
+        t_track,
+        k_hydr,
+        i_lim,
+        dead_band,
+        v_lim,
+        t_ctrl,
+        ff_k,
+    )
 
 
 @njit(cache=True, inline="always")
@@ -295,9 +379,11 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     g, g1, _ = gamma_of_l_c(l_c, p[_P_L_INS], p[_P_L_F])
     ang = p[_P_GAMMA0] - g - th + p[_P_ZETA_H]
     ang_dot = -g1 * l_c_dot - thd
-    return vd + p[_P_L_T1] * math.cos(th - p[_P_PHI_T1]) * thd + (
-        -p[_P_L_H] * math.cos(ang) + p[_P_TIP] * math.sin(ang)
-    ) * ang_dot
+    return (
+        vd
+        + p[_P_L_T1] * math.cos(th - p[_P_PHI_T1]) * thd
+        + (-p[_P_L_H] * math.cos(ang) + p[_P_TIP] * math.sin(ang)) * ang_dot
+    )
 
 
 @njit(cache=True)
@@ -367,8 +453,21 @@ def run_loop(
     o += 1
     e_hd = pp[o : o + nw]
 
-    (c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim,
-     t_ctrl) = _controller_params(ctrl, act, ctrl_every, dt)
+    (
+        c_kind,
+        kp,
+        ki,
+        kd,
+        t_filt,
+        dead_zone,
+        aw,
+        t_track,
+        k_hydr,
+        i_lim,
+        dead_band,
+        v_lim,
+        t_ctrl,
+    ) = _controller_params(ctrl, act, ctrl_every, dt)
 
     x = np.empty(n)
     for i in range(n):
@@ -423,8 +522,30 @@ def run_loop(
         if ctrl_count == 0:
             ctrl_count = ctrl_every
             v_cmd, current, integral, d_term, meas_prev = _controller_sample(
-                lti, xc, xcn, h_ref[k] - meas, meas, w_meas, _row(ff, k), first, integral, d_term, meas_prev,
-                c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+                lti,
+                xc,
+                xcn,
+                h_ref[k] - meas,
+                meas,
+                w_meas,
+                _row(ff, k),
+                first,
+                integral,
+                d_term,
+                meas_prev,
+                c_kind,
+                kp,
+                ki,
+                kd,
+                t_filt,
+                dead_zone,
+                aw,
+                t_track,
+                k_hydr,
+                i_lim,
+                dead_band,
+                v_lim,
+                t_ctrl,
             )
             first = False
 
@@ -484,8 +605,15 @@ def _nl_derivative(x, u, zf, zfd, zr, zrd, valve, w, zeta, p):
 
 @njit(cache=True)
 def _axpy7(x, h, k):
-    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3], x[4] + h * k[4],
-            x[5] + h * k[5], x[6] + h * k[6])
+    return (
+        x[0] + h * k[0],
+        x[1] + h * k[1],
+        x[2] + h * k[2],
+        x[3] + h * k[3],
+        x[4] + h * k[4],
+        x[5] + h * k[5],
+        x[6] + h * k[6],
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -539,8 +667,21 @@ def run_loop_nonlinear(
     l_hi = pp[6]
     p = pp[7:]
 
-    (c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim,
-     t_ctrl) = _controller_params(ctrl, act, ctrl_every, dt)
+    (
+        c_kind,
+        kp,
+        ki,
+        kd,
+        t_filt,
+        dead_zone,
+        aw,
+        t_track,
+        k_hydr,
+        i_lim,
+        dead_band,
+        v_lim,
+        t_ctrl,
+    ) = _controller_params(ctrl, act, ctrl_every, dt)
 
     # read x0 by a run-time index: run_any compiles this function for linear plants' x0
     # of other lengths too (never called with them)
@@ -590,8 +731,30 @@ def run_loop_nonlinear(
         if ctrl_count == 0:
             ctrl_count = ctrl_every
             v_cmd, current, integral, d_term, meas_prev = _controller_sample(
-                lti, xc, xcn, h_ref[k] - meas, meas, w_meas, _row(ff, k), first, integral, d_term, meas_prev,
-                c_kind, kp, ki, kd, t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl,
+                lti,
+                xc,
+                xcn,
+                h_ref[k] - meas,
+                meas,
+                w_meas,
+                _row(ff, k),
+                first,
+                integral,
+                d_term,
+                meas_prev,
+                c_kind,
+                kp,
+                ki,
+                kd,
+                t_filt,
+                dead_zone,
+                aw,
+                t_track,
+                k_hydr,
+                i_lim,
+                dead_band,
+                v_lim,
+                t_ctrl,
             )
             first = False
 
@@ -613,10 +776,24 @@ def run_loop_nonlinear(
             zf_mid = zf + 0.5 * dt * zfd
             zr_mid = zr + 0.5 * dt * zrd
             k1 = _nl_derivative(x, u_act, zf, zfd, zr, zrd, valve, w, zeta, p)
-            k2 = _nl_derivative(_axpy7(x, 0.5 * dt, k1), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p)
-            k3 = _nl_derivative(_axpy7(x, 0.5 * dt, k2), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p)
-            k4 = _nl_derivative(_axpy7(x, dt, k3), u_act, ground_w[k + 1, 0], zfd, ground_w[k + 1, 1], zrd,
-                                valve, w, zeta, p)
+            k2 = _nl_derivative(
+                _axpy7(x, 0.5 * dt, k1), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p
+            )
+            k3 = _nl_derivative(
+                _axpy7(x, 0.5 * dt, k2), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p
+            )
+            k4 = _nl_derivative(
+                _axpy7(x, dt, k3),
+                u_act,
+                ground_w[k + 1, 0],
+                zfd,
+                ground_w[k + 1, 1],
+                zrd,
+                valve,
+                w,
+                zeta,
+                p,
+            )
             h6 = dt / 6.0
             q = x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
             qd = x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
@@ -637,15 +814,77 @@ def run_loop_nonlinear(
 
 
 @njit(cache=True)
-def run_any(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref, ground_h,
-            ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m, out):
+def run_any(
+    dims,
+    pp,
+    ctrl,
+    lti,
+    act,
+    ctrl_every,
+    sensor_every,
+    sensor_a,
+    delay_steps,
+    n_steps,
+    dt,
+    h_ref,
+    ground_h,
+    ground_w,
+    noise,
+    noise_w,
+    ff,
+    initial_height_m,
+    x0,
+    bound_m,
+    out,
+):
     """:func:`run_loop_nonlinear` for kind ``PLANT_NONLINEAR_RK4``, else :func:`run_loop`."""
     if dims[0] == PLANT_NONLINEAR_RK4:
-        return run_loop_nonlinear(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps,
-                                  dt, h_ref, ground_h, ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m,
-                                  out)
-    return run_loop(dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt, h_ref,
-                    ground_h, ground_w, noise, noise_w, ff, initial_height_m, x0, bound_m, out)
+        return run_loop_nonlinear(
+            dims,
+            pp,
+            ctrl,
+            lti,
+            act,
+            ctrl_every,
+            sensor_every,
+            sensor_a,
+            delay_steps,
+            n_steps,
+            dt,
+            h_ref,
+            ground_h,
+            ground_w,
+            noise,
+            noise_w,
+            ff,
+            initial_height_m,
+            x0,
+            bound_m,
+            out,
+        )
+    return run_loop(
+        dims,
+        pp,
+        ctrl,
+        lti,
+        act,
+        ctrl_every,
+        sensor_every,
+        sensor_a,
+        delay_steps,
+        n_steps,
+        dt,
+        h_ref,
+        ground_h,
+        ground_w,
+        noise,
+        noise_w,
+        ff,
+        initial_height_m,
+        x0,
+        bound_m,
+        out,
+    )
 
 
 @njit(cache=True)
@@ -757,8 +996,27 @@ def run_batch(
         out = np.empty((N_CHANNELS, n_steps + 1))
         for r in range(blk * n_runs // n_blocks, (blk + 1) * n_runs // n_blocks):
             n_rec, div = run_any(
-                dims, pp, ctrl, lti, act, ctrl_every, sensor_every, sensor_a, delay_steps, n_steps, dt,
-                h_ref, ground_h[r], ground_w[r], noise[r], _row(noise_w, r), _row(ff, r), initial_height_m, x0, bound_m, out,
+                dims,
+                pp,
+                ctrl,
+                lti,
+                act,
+                ctrl_every,
+                sensor_every,
+                sensor_a,
+                delay_steps,
+                n_steps,
+                dt,
+                h_ref,
+                ground_h[r],
+                ground_w[r],
+                noise[r],
+                _row(noise_w, r),
+                _row(ff, r),
+                initial_height_m,
+                x0,
+                bound_m,
+                out,
             )
             metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
             if div:

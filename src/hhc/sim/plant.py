@@ -34,10 +34,10 @@ import scipy.linalg
 
 from hhc.errors import InputError
 from hhc.models import multibody as mb
-from hhc.sim import kernel
 from hhc.models.linearized import linearized_plant
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
+from hhc.sim import kernel
 
 __all__ = [
     "LinearPlant",
@@ -112,7 +112,9 @@ class LinearPlant:
             )
         for key, value in (("a", a), ("b", b), ("c", c), ("d", d), ("e", e)):
             if not np.all(np.isfinite(value)):
-                raise InputError(f"plant {self.name}: matrix {key.upper()} has non-finite entries; expected finite")
+                raise InputError(
+                    f"plant {self.name}: matrix {key.upper()} has non-finite entries; expected finite"
+                )
             object.__setattr__(self, key, _readonly(value))
 
     @property
@@ -125,7 +127,9 @@ class LinearPlant:
         """Realize a SISO python-control system (TF or SS) as a :class:`LinearPlant`."""
         ss = control.ss(sys)
         if ss.ninputs != 1 or ss.noutputs != 1:
-            raise InputError(f"plant {name or ss.name}: {ss.ninputs} inputs, {ss.noutputs} outputs; expected SISO")
+            raise InputError(
+                f"plant {name or ss.name}: {ss.ninputs} inputs, {ss.noutputs} outputs; expected SISO"
+            )
         return cls(ss.A, ss.B, ss.C, ss.D, name=name or str(ss.name))
 
     def to_control(self) -> control.StateSpace:
@@ -134,7 +138,15 @@ class LinearPlant:
         python-control rejects system names with '.' (its separator of signal names), so
         the python-control name is :func:`control_name` of the label ``name``.
         """
-        return control.ss(self.a, self.b, self.c, self.d, inputs="l_c_dot", outputs="h", name=control_name(self.name))
+        return control.ss(
+            self.a,
+            self.b,
+            self.c,
+            self.d,
+            inputs="l_c_dot",
+            outputs="h",
+            name=control_name(self.name),
+        )
 
 
 def control_name(label: str) -> str:
@@ -161,7 +173,9 @@ def published(zero_damping: float | None = None) -> LinearPlant:
     z_pairs = sorted((z for z in zeros if z.imag > 0), key=lambda z: -abs(z))
     p_pairs = sorted((p for p in poles if p.imag > 0), key=lambda p: -abs(p))
     if len(z_pairs) != 2 or len(p_pairs) != 2 or np.sum(np.abs(poles) < 1e-9) != 1:
-        raise InputError("published plant: expected Eq. (20)'s structure (an integrator, two pole and two zero pairs)")
+        raise InputError(
+            "published plant: expected Eq. (20)'s structure (an integrator, two pole and two zero pairs)"
+        )
     sys = control.tf([gain], [1.0, 0.0])
     for z, p in zip(z_pairs, p_pairs):
         num = np.real(np.poly([z, np.conj(z)]))
@@ -171,7 +185,11 @@ def published(zero_damping: float | None = None) -> LinearPlant:
     check = np.abs(control.evalfr(sys, 1j * 7.0) - control.evalfr(tf, 1j * 7.0))
     if check > 1e-9 * abs(control.evalfr(tf, 1j * 7.0)):
         raise AssertionError("cascade realization of Eq. (20) does not match the transfer function")
-    name = "published Eq. (20)" if zero_damping is None else f"published Eq. (20), zeros at damping {zero_damping:g}"
+    name = (
+        "published Eq. (20)"
+        if zero_damping is None
+        else f"published Eq. (20), zeros at damping {zero_damping:g}"
+    )
     return LinearPlant(sys.A, sys.B, sys.C, sys.D, name=name)
 
 
@@ -206,7 +224,9 @@ class ActuatedPlant:
         return self.e.shape[1]
 
 
-def actuated(plant: LinearPlant, valve_omega_rad_s: float | None = None, valve_damping: float = 0.7) -> ActuatedPlant:
+def actuated(
+    plant: LinearPlant, valve_omega_rad_s: float | None = None, valve_damping: float = 0.7
+) -> ActuatedPlant:
     """Series connection of the Eq. (22) valve (if ``valve_omega_rad_s``) and ``plant``.
 
     The valve is omega^2 / (s^2 + 2 zeta omega s + omega^2) with unit static gain, from the
@@ -218,11 +238,19 @@ def actuated(plant: LinearPlant, valve_omega_rad_s: float | None = None, valve_d
         c_out = np.vstack([plant.c, np.zeros((1, n))])
         d_out = np.vstack([plant.d, np.ones((1, 1))])
         return ActuatedPlant(
-            _readonly(plant.a), _readonly(plant.b), _readonly(plant.e), _readonly(c_out), _readonly(d_out), 0, plant
+            _readonly(plant.a),
+            _readonly(plant.b),
+            _readonly(plant.e),
+            _readonly(c_out),
+            _readonly(d_out),
+            0,
+            plant,
         )
     w = float(valve_omega_rad_s)
     if not (np.isfinite(w) and w > 0):
-        raise InputError(f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s")
+        raise InputError(
+            f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s"
+        )
     if not (np.isfinite(valve_damping) and valve_damping > 0):
         raise InputError(f"valve_damping = {valve_damping!r}: expected a finite number > 0")
     # valve states q (velocity, m/s) and q' ; q'' = w^2 (u - q) - 2 zeta w q'
@@ -241,7 +269,9 @@ def actuated(plant: LinearPlant, valve_omega_rad_s: float | None = None, valve_d
     c_out[0, 0] = plant.d[0, 0]
     c_out[1, 0] = 1.0
     d_out = np.zeros((2, 1))
-    return ActuatedPlant(_readonly(a), _readonly(b), _readonly(e), _readonly(c_out), _readonly(d_out), 2, plant)
+    return ActuatedPlant(
+        _readonly(a), _readonly(b), _readonly(e), _readonly(c_out), _readonly(d_out), 2, plant
+    )
 
 
 def discretize(sys: ActuatedPlant, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -273,10 +303,14 @@ def pack(sys: ActuatedPlant, kind: int, dt_s: float) -> tuple[np.ndarray, np.nda
     elif kind == PLANT_LINEAR_RK4:
         a, b, e = sys.a, sys.b, sys.e
     else:
-        raise InputError(f"plant kind = {kind!r}: expected {PLANT_LINEAR_ZOH} (linear ZOH) or {PLANT_LINEAR_RK4} (linear RK4)")
+        raise InputError(
+            f"plant kind = {kind!r}: expected {PLANT_LINEAR_ZOH} (linear ZOH) or {PLANT_LINEAR_RK4} (linear RK4)"
+        )
     dims = np.array([kind, sys.n_states, sys.n_ground], dtype=np.int64)
     rate = sys.c_out[0] @ np.hstack([sys.a, sys.b, sys.e])  # C_h A, C_h B, C_h E
-    params = np.concatenate([a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel(), rate])
+    params = np.concatenate(
+        [a.ravel(), b.ravel(), e.ravel(), sys.c_out.ravel(), sys.d_out.ravel(), rate]
+    )
     return dims, np.ascontiguousarray(params, dtype=np.float64)
 
 
@@ -350,7 +384,9 @@ def pack_nonlinear(
     p = plant.params
     valve = valve_omega_rad_s is not None
     if valve and not (np.isfinite(valve_omega_rad_s) and valve_omega_rad_s > 0):
-        raise InputError(f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s")
+        raise InputError(
+            f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s"
+        )
     if not (np.isfinite(valve_damping) and valve_damping > 0):
         raise InputError(f"valve_damping = {valve_damping!r}: expected a finite number > 0")
     head = [

@@ -23,8 +23,8 @@ equilibrium of the set point, with the ground under the tires driving the body.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -96,7 +96,17 @@ def reference_response(
     def height(z: np.ndarray, t: float) -> float:
         return h0 + float(c @ z[nv:]) - ground(t)
 
-    return _method_of_steps(plant_rhs, np.zeros(n), height, loop, duration_s, reference_m, rtol, atol, rest_is_fixed=True)
+    return _method_of_steps(
+        plant_rhs,
+        np.zeros(n),
+        height,
+        loop,
+        duration_s,
+        reference_m,
+        rtol,
+        atol,
+        rest_is_fixed=True,
+    )
 
 
 def _method_of_steps(
@@ -123,15 +133,20 @@ def _method_of_steps(
         raise ValueError("the reference needs the delay to be a whole number of controller periods")
 
     if loop.valve_omega_rad_s is None:
+
         def rhs(t, z, u):
             return plant_rhs(t, z, u)
+
         z = np.array(x0, dtype=float)
     else:
         w, zeta = loop.valve_omega_rad_s, loop.valve_damping
 
         def rhs(t, z, u):
             q, q_dot, x = z[0], z[1], z[2:]
-            return np.concatenate(([q_dot, w * w * (u - q) - 2 * zeta * w * q_dot], plant_rhs(t, x, q)))
+            return np.concatenate(
+                ([q_dot, w * w * (u - q) - 2 * zeta * w * q_dot], plant_rhs(t, x, q))
+            )
+
         z = np.concatenate(([0.0, 0.0], x0))
 
     commands: list[float] = []  # velocity command issued at t_k, after limits and dead band
@@ -146,11 +161,18 @@ def _method_of_steps(
         in_zone = abs(err) <= loop.dead_zone_m
         u = (0.0 if in_zone else loop.kp * err) + integral
         current = max(-loop.current_limit_a, min(loop.current_limit_a, u / loop.k_hydr))
-        flow_current = 0.0 if abs(current) <= loop.dead_band_a else current - math.copysign(loop.dead_band_a, current)
+        flow_current = (
+            0.0
+            if abs(current) <= loop.dead_band_a
+            else current - math.copysign(loop.dead_band_a, current)
+        )
         v = max(-loop.velocity_limit_m_s, min(loop.velocity_limit_m_s, loop.k_hydr * flow_current))
         commands.append(v)
         if loop.ki and not in_zone:
-            saturated = abs(u / loop.k_hydr) > loop.current_limit_a or abs(loop.k_hydr * current) > loop.velocity_limit_m_s
+            saturated = (
+                abs(u / loop.k_hydr) > loop.current_limit_a
+                or abs(loop.k_hydr * current) > loop.velocity_limit_m_s
+            )
             if not (saturated and err * u > 0):
                 integral += loop.ki * err * period
         if k == n_samples:
@@ -158,7 +180,9 @@ def _method_of_steps(
         u_delayed = commands[k - delay_samples] if k >= delay_samples else 0.0
         if rest_is_fixed and u_delayed == 0.0 and not np.any(z):
             continue  # at rest with no input: the state stays zero
-        sol = solve_ivp(rhs, (t, t + period), z, args=(u_delayed,), method="DOP853", rtol=rtol, atol=atol)
+        sol = solve_ivp(
+            rhs, (t, t + period), z, args=(u_delayed,), method="DOP853", rtol=rtol, atol=atol
+        )
         z = sol.y[:, -1]
     return t_out, h_out
 
@@ -195,7 +219,11 @@ def reference_response_nonlinear(
     ground = ground_m or (lambda t: 0.0)
     period = loop.period_s
     n = int(round(duration_s / period))
-    zf_s, zr_s = (np.zeros(n + 1), np.zeros(n + 1)) if tire_ground_m is None else map(np.asarray, tire_ground_m)
+    zf_s, zr_s = (
+        (np.zeros(n + 1), np.zeros(n + 1))
+        if tire_ground_m is None
+        else map(np.asarray, tire_ground_m)
+    )
     if zf_s.shape != (n + 1,) or zr_s.shape != (n + 1,):
         raise ValueError(f"tire_ground_m: expected two arrays of {n + 1} samples")
     x0 = equilibrium(height_m, params).state

@@ -158,7 +158,9 @@ class SimulationResult:
         """Metrics of the samples at t >= ``start_s`` (same code as the batch kernel)."""
         start = int(np.searchsorted(self.t_s, start_s - 0.5 * self.dt_s))
         band = self.band_m if band_m is None else band_m
-        return RunMetrics.from_array(kernel.loop_metrics(self._packed(), self.t_s.size, self.dt_s, band, start))
+        return RunMetrics.from_array(
+            kernel.loop_metrics(self._packed(), self.t_s.size, self.dt_s, band, start)
+        )
 
     @property
     def metrics(self) -> RunMetrics:
@@ -199,4 +201,3 @@ class BatchResult:
 
     def run_metrics(self, i: int) -> RunMetrics:
         return RunMetrics.from_array(self.metrics[i])
-

@@ -57,7 +57,9 @@ class ControllerRow:
             "strikes": s["strikes"],
             "diverged": s["diverged"],
             "diverged_at_s": s["diverged_at_s"],
-            "worst_rms_error_m": None if self.robustness is None else _finite(self.robustness.worst_rms_error_m),
+            "worst_rms_error_m": None
+            if self.robustness is None
+            else _finite(self.robustness.worst_rms_error_m),
             "unstable_share": None if self.robustness is None else self.robustness.unstable_share,
             "robustness": None if self.robustness is None else self.robustness.to_dict(),
             "max_speed_m_s": None if self.speed is None else self.speed.max_speed_m_s,
@@ -98,7 +100,9 @@ def compare_controllers(
     """Compare ``controllers`` on one case of ``scenario`` (default its last case)."""
     unknown = [c for c in controllers if c not in DESIGN_NAMES]
     if unknown:
-        raise InputError(f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}")
+        raise InputError(
+            f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
+        )
     if scenario.experiment != "time":
         raise InputError(f"{source}: compare needs a time experiment, not {scenario.experiment!r}")
     budget = budget or Budget(band_m=scenario.band_m)
@@ -114,10 +118,26 @@ def compare_controllers(
     for i, (name, o, build) in enumerate(plans):
         fig = build.design.figures(build.plant_tf, build.actuator.delay_s)
         run = run_scenario(scenario, source, overrides=o, only=case).cases[0]
-        rob = robustness_study(scenario, source, o, n=robust_runs, seed=robust_seed, case=case) if robust_runs else None
+        rob = (
+            robustness_study(scenario, source, o, n=robust_runs, seed=robust_seed, case=case)
+            if robust_runs
+            else None
+        )
         spd = max_ground_speed(scenario, source, o, budget, case=case) if speed else None
-        rows.append(ControllerRow(name, build.design.description, fig.stable, fig.bandwidth_hz, fig.bandwidth_3db_hz,
-                                  fig.ms, fig.delay_margin_s, run, rob, spd))
+        rows.append(
+            ControllerRow(
+                name,
+                build.design.description,
+                fig.stable,
+                fig.bandwidth_hz,
+                fig.bandwidth_3db_hz,
+                fig.ms,
+                fig.delay_margin_s,
+                run,
+                rob,
+                spd,
+            )
+        )
         if progress:
             progress(name, i + 1, len(plans))
     return Comparison(scenario, case, budget, rows)

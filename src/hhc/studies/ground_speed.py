@@ -35,15 +35,22 @@ class Budget:
         if not (0 < self.coverage <= 1):
             raise InputError(f"budget coverage = {self.coverage!r}: expected a share in (0, 1]")
         if self.max_strikes < 0:
-            raise InputError(f"budget max_strikes = {self.max_strikes!r}: expected a whole number >= 0")
+            raise InputError(
+                f"budget max_strikes = {self.max_strikes!r}: expected a whole number >= 0"
+            )
 
     def passes(self, summary: dict[str, Any]) -> bool:
-        return (not summary["diverged"] and summary["share_outside_band"] <= 1.0 - self.coverage + 1e-12
-                and summary["strikes"] <= self.max_strikes)
+        return (
+            not summary["diverged"]
+            and summary["share_outside_band"] <= 1.0 - self.coverage + 1e-12
+            and summary["strikes"] <= self.max_strikes
+        )
 
     def describe(self) -> str:
-        return (f"|h - h_ref| <= {100 * self.band_m:g} cm over {100 * self.coverage:g} % of the distance, "
-                f"at most {self.max_strikes} ground strikes")
+        return (
+            f"|h - h_ref| <= {100 * self.band_m:g} cm over {100 * self.coverage:g} % of the distance, "
+            f"at most {self.max_strikes} ground strikes"
+        )
 
 
 def parse_budget(text: str) -> Budget:
@@ -54,7 +61,9 @@ def parse_budget(text: str) -> Budget:
         coverage = float(parts[1]) if len(parts) > 1 else 0.95
         strikes = int(parts[2]) if len(parts) > 2 else 0
     except (ValueError, IndexError):
-        raise InputError(f"--budget {text!r}: expected BAND_M:COVERAGE[:STRIKES], e.g. 0.05:0.95:0") from None
+        raise InputError(
+            f"--budget {text!r}: expected BAND_M:COVERAGE[:STRIKES], e.g. 0.05:0.95:0"
+        ) from None
     if len(parts) > 3:
         raise InputError(f"--budget {text!r}: expected BAND_M:COVERAGE[:STRIKES], e.g. 0.05:0.95:0")
     return Budget(band, coverage, strikes)
@@ -88,12 +97,30 @@ class GroundSpeedResult:
         }
 
 
-def _run_at(scenario: Scenario, source: str, overrides: dict[str, Any], speed: float, distance_m: float,
-            budget: Budget, last: str) -> SpeedPoint:
-    o = {**overrides, "travel.speed_m_s": speed, "duration_s": distance_m / speed, "band_m": budget.band_m}
+def _run_at(
+    scenario: Scenario,
+    source: str,
+    overrides: dict[str, Any],
+    speed: float,
+    distance_m: float,
+    budget: Budget,
+    last: str,
+) -> SpeedPoint:
+    o = {
+        **overrides,
+        "travel.speed_m_s": speed,
+        "duration_s": distance_m / speed,
+        "band_m": budget.band_m,
+    }
     case = run_scenario(scenario, source, overrides=o, only=last).cases[0].summary()
-    return SpeedPoint(speed, budget.passes(case), case["rms_error_m"], case["share_outside_band"],
-                      case["strikes"], case["diverged"])
+    return SpeedPoint(
+        speed,
+        budget.passes(case),
+        case["rms_error_m"],
+        case["share_outside_band"],
+        case["strikes"],
+        case["diverged"],
+    )
 
 
 def max_ground_speed(
@@ -114,10 +141,14 @@ def max_ground_speed(
     overrides = dict(overrides or {})
     last, base = scenario.case_spec(source, overrides, case)
     if base.experiment != "time":
-        raise InputError(f"{source}: max ground speed needs a time experiment, not {base.experiment!r}")
+        raise InputError(
+            f"{source}: max ground speed needs a time experiment, not {base.experiment!r}"
+        )
     distance = base.duration_s * base.travel.speed_m_s
     if distance <= 0:
-        raise InputError(f"{source}: travel.speed_m_s * duration_s = 0 m: expected a distance > 0 to drive")
+        raise InputError(
+            f"{source}: travel.speed_m_s * duration_s = 0 m: expected a distance > 0 to drive"
+        )
     lo_v, hi_v = speed_range_m_s
     step = (hi_v - lo_v) / (scan_points - 1)
     points: list[SpeedPoint] = []

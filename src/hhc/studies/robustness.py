@@ -35,7 +35,9 @@ PERTURBATIONS: dict[str, tuple[str, float, float]] = {
 }
 
 
-def perturbation_samples(n: int, seed: int, machine: MachineParams, dt_s: float) -> list[dict[str, Any]]:
+def perturbation_samples(
+    n: int, seed: int, machine: MachineParams, dt_s: float
+) -> list[dict[str, Any]]:
     """``n`` override sets; delays are rounded to the integration step (the engine needs
     a whole number of steps)."""
     rng = np.random.default_rng(seed)
@@ -76,8 +78,11 @@ class RobustnessResult:
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"n_runs": len(self.runs), "unstable_share": self.unstable_share}
         for key in ("rms_error_m", "max_error_m", "share_outside_band"):
-            out[key] = {"nominal": self.nominal[key], "median": self._stat(key, "median"),
-                        "worst": self._stat(key, "worst")}
+            out[key] = {
+                "nominal": self.nominal[key],
+                "median": self._stat(key, "median"),
+                "worst": self._stat(key, "worst"),
+            }
         return out
 
     @property
@@ -109,6 +114,10 @@ def robustness_study(
     nominal = run_scenario(scenario, source, overrides=overrides, only=last).cases[0].summary()
     samples = perturbation_samples(n, seed, machine, base.dt_s)
     # the controller is designed once, for the nominal machine; only the plant is perturbed
-    runs = [run_scenario(scenario, source, overrides={**overrides, **s}, only=last, design_basis=base).cases[0].summary()
-            for s in samples]
+    runs = [
+        run_scenario(scenario, source, overrides={**overrides, **s}, only=last, design_basis=base)
+        .cases[0]
+        .summary()
+        for s in samples
+    ]
     return RobustnessResult(nominal, runs, samples)

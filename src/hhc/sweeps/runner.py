@@ -39,14 +39,29 @@ from hhc.scenarios.runner import CaseBuild, build_case, run_scenario
 from hhc.scenarios.schema import Scenario
 from hhc.sweeps.schema import SweepSpec
 
-__all__ = ["LIMIT_METRICS", "RUN_METRICS", "SweepPlan", "SweepRun", "plan_sweep", "evaluate_point", "run_sweep",
-           "read_table"]
+__all__ = [
+    "LIMIT_METRICS",
+    "RUN_METRICS",
+    "SweepPlan",
+    "SweepRun",
+    "plan_sweep",
+    "evaluate_point",
+    "run_sweep",
+    "read_table",
+]
 
 #: Columns of the loop analysis, in table order.
 LIMIT_METRICS = ("stable", "bandwidth_hz", "bandwidth_3db_hz", "ms", "delay_margin_s")
 #: Columns of the simulated run (keys of :meth:`hhc.scenarios.runner.CaseResult.summary`).
-RUN_METRICS = ("rms_error_m", "max_error_m", "share_outside_band", "strikes", "diverged", "diverged_at_s",
-               "peak_cylinder_velocity_m_s")
+RUN_METRICS = (
+    "rms_error_m",
+    "max_error_m",
+    "share_outside_band",
+    "strikes",
+    "diverged",
+    "diverged_at_s",
+    "peak_cylinder_velocity_m_s",
+)
 
 #: Called with (points finished, points in the sweep) after every point.
 Progress = Callable[[int, int], None]
@@ -87,8 +102,10 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
     """
     scenario, scenario_source = load_scenario(spec.scenario)
     if scenario.experiment != "time":
-        raise InputError(f"{source}: scenario = {spec.scenario!r} is a {scenario.experiment!r} experiment; "
-                         "expected a time experiment (the sweep reads the run's error metrics)")
+        raise InputError(
+            f"{source}: scenario = {spec.scenario!r} is a {scenario.experiment!r} experiment; "
+            "expected a time experiment (the sweep reads the run's error metrics)"
+        )
     points = spec.points()
     fixed = _fixed(spec)
     if spec.fixed:  # together: machine keys can depend on each other (I_h on m_h)
@@ -115,7 +132,10 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
 
 
 def _fixed(spec: SweepSpec) -> dict[str, Any]:
-    return {**spec.fixed, **({} if spec.controller is None else {"controller.design": spec.controller})}
+    return {
+        **spec.fixed,
+        **({} if spec.controller is None else {"controller.design": spec.controller}),
+    }
 
 
 def _finite_or_nan(x: Any) -> float:
@@ -141,7 +161,9 @@ def loop_limits(build: CaseBuild) -> dict[str, Any]:
     return dict(zip(LIMIT_METRICS, (bool(stable), *rest)))
 
 
-def evaluate_point(scenario: Scenario, source: str, case: str, overrides: dict[str, Any]) -> dict[str, Any]:
+def evaluate_point(
+    scenario: Scenario, source: str, case: str, overrides: dict[str, Any]
+) -> dict[str, Any]:
     """Limits and simulation metrics of one point (a pure function of its arguments, so
     it runs the same in this process, a worker process or on a Dask worker)."""
     _, case_spec = scenario.case_spec(source, overrides, case)
@@ -150,7 +172,9 @@ def evaluate_point(scenario: Scenario, source: str, case: str, overrides: dict[s
     return {**limits, **{k: summary[k] for k in RUN_METRICS}}
 
 
-def _point_task(scenario: Scenario, source: str, case: str, index: int, overrides: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+def _point_task(
+    scenario: Scenario, source: str, case: str, index: int, overrides: dict[str, Any]
+) -> tuple[int, dict[str, Any]]:
     return index, evaluate_point(scenario, source, case, overrides)
 
 
@@ -171,7 +195,11 @@ def _line(values: list[Any]) -> str:
 
 def _row(plan: SweepPlan, index: int, metrics: dict[str, Any]) -> list[Any]:
     point = plan.points[index]
-    return [index, *(point[p] for p in plan.spec.paths), *(metrics[k] for k in (*LIMIT_METRICS, *RUN_METRICS))]
+    return [
+        index,
+        *(point[p] for p in plan.spec.paths),
+        *(metrics[k] for k in (*LIMIT_METRICS, *RUN_METRICS)),
+    ]
 
 
 def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
@@ -189,19 +217,25 @@ def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
     if not lines:
         return set()
     if lines[0] != header:
-        raise InputError(f"{plan.source}: {csv_path} has the columns {lines[0]!r}, not this sweep's {header!r}; "
-                         "expected the table of the same sweep (remove it or choose another --out)")
+        raise InputError(
+            f"{plan.source}: {csv_path} has the columns {lines[0]!r}, not this sweep's {header!r}; "
+            "expected the table of the same sweep (remove it or choose another --out)"
+        )
     done: set[int] = set()
     n_params = len(plan.spec.paths)
     for number, cells in enumerate(csv.reader(lines[1:]), start=2):
         index = int(cells[0]) if cells and cells[0].isdigit() else -1
         if len(cells) != len(plan.columns) or not 0 <= index < len(plan.points):
-            raise InputError(f"{plan.source}: {csv_path} line {number} is not a row of this sweep; "
-                             "expected the table of the same sweep (remove it or choose another --out)")
+            raise InputError(
+                f"{plan.source}: {csv_path} line {number} is not a row of this sweep; "
+                "expected the table of the same sweep (remove it or choose another --out)"
+            )
         expected = _line(_row(plan, index, dict.fromkeys((*LIMIT_METRICS, *RUN_METRICS))))
         if next(csv.reader([expected]))[1 : 1 + n_params] != cells[1 : 1 + n_params]:
-            raise InputError(f"{plan.source}: {csv_path} line {number}: point {index} has other parameter values "
-                             f"than this sweep's {plan.points[index]}; expected the table of the same sweep")
+            raise InputError(
+                f"{plan.source}: {csv_path} line {number}: point {index} has other parameter values "
+                f"than this sweep's {plan.points[index]}; expected the table of the same sweep"
+            )
         done.add(index)
     return done
 
@@ -231,16 +265,33 @@ class SweepRun:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the table's rows with NaN and inf as ``None``."""
-        rows = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
-                for r in self.table.astype(object).to_dict("records")]
-        return {"name": self.plan.spec.name, "scenario": self.plan.scenario.name, "case": self.plan.case,
-                "controller": self.plan.spec.controller, "mode": self.plan.spec.mode,
-                "parameters": self.plan.spec.paths, "n_points": len(self.plan.points), "ran": self.ran,
-                "skipped": self.skipped, "complete": self.complete, "csv": str(self.csv_path),
-                "parquet": None if self.parquet_path is None else str(self.parquet_path), "rows": rows}
+        rows = [
+            {
+                k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in r.items()
+            }
+            for r in self.table.astype(object).to_dict("records")
+        ]
+        return {
+            "name": self.plan.spec.name,
+            "scenario": self.plan.scenario.name,
+            "case": self.plan.case,
+            "controller": self.plan.spec.controller,
+            "mode": self.plan.spec.mode,
+            "parameters": self.plan.spec.paths,
+            "n_points": len(self.plan.points),
+            "ran": self.ran,
+            "skipped": self.skipped,
+            "complete": self.complete,
+            "csv": str(self.csv_path),
+            "parquet": None if self.parquet_path is None else str(self.parquet_path),
+            "rows": rows,
+        }
 
 
-def _results_local(plan: SweepPlan, todo: list[int], workers: int) -> Iterator[tuple[int, dict[str, Any]]]:
+def _results_local(
+    plan: SweepPlan, todo: list[int], workers: int
+) -> Iterator[tuple[int, dict[str, Any]]]:
     args = (plan.scenario, plan.scenario_source, plan.case)
     if workers == 1:
         for i in todo:
@@ -258,12 +309,16 @@ def _results_local(plan: SweepPlan, todo: list[int], workers: int) -> Iterator[t
                 fut.cancel()
 
 
-def _results_dask(plan: SweepPlan, todo: list[int], address: str) -> Iterator[tuple[int, dict[str, Any]]]:
+def _results_dask(
+    plan: SweepPlan, todo: list[int], address: str
+) -> Iterator[tuple[int, dict[str, Any]]]:
     from dask.distributed import Client, as_completed
 
     args = (plan.scenario, plan.scenario_source, plan.case)
     with Client(address) as client:
-        futures = [client.submit(_point_task, *args, i, plan.overrides(i), pure=False) for i in todo]
+        futures = [
+            client.submit(_point_task, *args, i, plan.overrides(i), pure=False) for i in todo
+        ]
         try:
             for fut in as_completed(futures):
                 yield fut.result()
@@ -320,9 +375,15 @@ def run_sweep(
         if progress:
             progress(len(done), total)
         if todo:
-            results = _results_dask(plan, todo, scheduler) if scheduler else _results_local(plan, todo, workers)
+            results = (
+                _results_dask(plan, todo, scheduler)
+                if scheduler
+                else _results_local(plan, todo, workers)
+            )
             for n, (index, metrics) in enumerate(results, start=1):
-                fh.write(_line(_row(plan, index, metrics)))  # one write per row: a kill leaves whole rows
+                fh.write(
+                    _line(_row(plan, index, metrics))
+                )  # one write per row: a kill leaves whole rows
                 fh.flush()
                 if progress:
                     progress(len(done) + n, total)

@@ -52,20 +52,28 @@ class ParameterSpec(_Spec):
     count: int | None = Field(None, ge=1)
     low: float | None = None
     high: float | None = None
-    resolution: float | None = Field(None, gt=0, description="round every value to a multiple of this")
+    resolution: float | None = Field(
+        None, gt=0, description="round every value to a multiple of this"
+    )
 
 
 class SweepSpec(_Spec):
     """A validated sweep file (see the module docstring)."""
 
-    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
-                      description="names the result files DIR/<name>.csv and .parquet")
+    name: str = Field(
+        min_length=1,
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
+        description="names the result files DIR/<name>.csv and .parquet",
+    )
     description: str = ""
     scenario: str = Field(min_length=1)
     case: str | None = None
     controller: DesignName | None = None
-    fixed: dict[str, Any] = Field(default_factory=dict, alias="set",
-                                  description="keys every point sets (dotted path = TOML value), e.g. plant.kind")
+    fixed: dict[str, Any] = Field(
+        default_factory=dict,
+        alias="set",
+        description="keys every point sets (dotted path = TOML value), e.g. plant.kind",
+    )
     mode: Literal["grid", "random"] = "grid"
     n_samples: int | None = Field(None, ge=1)
     seed: int | None = Field(None, ge=0)
@@ -95,7 +103,10 @@ class SweepSpec(_Spec):
         low = np.array([p.low for p in self.parameters])
         high = np.array([p.high for p in self.parameters])
         draws = rng.uniform(low, high, size=(self.n_samples, len(self.parameters)))
-        return [{p.path: _rounded(float(v), p.resolution) for p, v in zip(self.parameters, row)} for row in draws]
+        return [
+            {p.path: _rounded(float(v), p.resolution) for p, v in zip(self.parameters, row)}
+            for row in draws
+        ]
 
 
 def _rounded(value: Any, resolution: float | None) -> Any:
@@ -110,45 +121,76 @@ def _check(spec: SweepSpec, source: str) -> None:
     for i, p in enumerate(spec.parameters):
         key = f"parameters.{i}"
         linspace = (p.start, p.stop, p.count)
-        given = [name for name in ("values", "start", "stop", "count", "low", "high") if getattr(p, name) is not None]
+        given = [
+            name
+            for name in ("values", "start", "stop", "count", "low", "high")
+            if getattr(p, name) is not None
+        ]
         if spec.mode == "grid":
             if p.low is not None or p.high is not None:
-                raise InputError(f"{source}: key '{key}.low/high' with mode = 'grid': "
-                                 "expected values or start/stop/count (low/high are for mode = 'random')")
+                raise InputError(
+                    f"{source}: key '{key}.low/high' with mode = 'grid': "
+                    "expected values or start/stop/count (low/high are for mode = 'random')"
+                )
             if p.values is None and None in linspace:
-                raise InputError(f"{source}: key '{key}' ({p.path}) has {given or 'no range'}: "
-                                 "expected values = [...] or all of start, stop, count")
+                raise InputError(
+                    f"{source}: key '{key}' ({p.path}) has {given or 'no range'}: "
+                    "expected values = [...] or all of start, stop, count"
+                )
             if p.values is not None and any(v is not None for v in linspace):
-                raise InputError(f"{source}: key '{key}' ({p.path}) has both values and start/stop/count: expected one")
+                raise InputError(
+                    f"{source}: key '{key}' ({p.path}) has both values and start/stop/count: expected one"
+                )
             for j, v in enumerate(p.values or []):
                 if isinstance(v, bool) or isinstance(v, str):
                     continue
                 if not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise InputError(f"{source}: key '{key}.values.{j}' = {v!r}: "
-                                     "expected a finite number, true/false or a string")
+                    raise InputError(
+                        f"{source}: key '{key}.values.{j}' = {v!r}: "
+                        "expected a finite number, true/false or a string"
+                    )
         else:
-            if p.low is None or p.high is None or p.values is not None or any(v is not None for v in linspace):
-                raise InputError(f"{source}: key '{key}' ({p.path}) has {given or 'no range'}: "
-                                 "expected exactly low and high with mode = 'random'")
+            if (
+                p.low is None
+                or p.high is None
+                or p.values is not None
+                or any(v is not None for v in linspace)
+            ):
+                raise InputError(
+                    f"{source}: key '{key}' ({p.path}) has {given or 'no range'}: "
+                    "expected exactly low and high with mode = 'random'"
+                )
             if not p.low < p.high:
-                raise InputError(f"{source}: key '{key}.high' = {p.high!r}: expected a number > low = {p.low!r}")
+                raise InputError(
+                    f"{source}: key '{key}.high' = {p.high!r}: expected a number > low = {p.low!r}"
+                )
     if spec.mode == "random":
         for name in ("n_samples", "seed"):
             if getattr(spec, name) is None:
-                raise InputError(f"{source}: key '{name}' is missing: expected a whole number with mode = 'random'")
+                raise InputError(
+                    f"{source}: key '{name}' is missing: expected a whole number with mode = 'random'"
+                )
     elif spec.n_samples is not None or spec.seed is not None:
-        raise InputError(f"{source}: key 'n_samples/seed' with mode = 'grid': expected them only with mode = 'random'")
+        raise InputError(
+            f"{source}: key 'n_samples/seed' with mode = 'grid': expected them only with mode = 'random'"
+        )
     paths = spec.paths
     for key, value in spec.fixed.items():
         if isinstance(value, float) and not math.isfinite(value):
             raise InputError(f"{source}: key 'set.{key}' = {value!r}: expected a finite number")
         if key in paths:
-            raise InputError(f"{source}: key 'set.{key}' is also a swept parameter: expected it in one place")
+            raise InputError(
+                f"{source}: key 'set.{key}' is also a swept parameter: expected it in one place"
+            )
     if spec.controller is not None and "controller.design" in spec.fixed:
-        raise InputError(f"{source}: key 'set.controller.design' and key 'controller' both given: expected one")
+        raise InputError(
+            f"{source}: key 'set.controller.design' and key 'controller' both given: expected one"
+        )
     twice = sorted({p for p in paths if paths.count(p) > 1})
     if twice:
-        raise InputError(f"{source}: key 'parameters' sweeps {twice} twice: expected each path once")
+        raise InputError(
+            f"{source}: key 'parameters' sweeps {twice} twice: expected each path once"
+        )
 
 
 def parse_sweep(data: dict[str, Any], source: str = "sweep file") -> SweepSpec:
@@ -180,8 +222,10 @@ def load_sweep(name_or_path: str | Path) -> tuple[SweepSpec, str]:
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as err:
-            raise InputError(f"{source}: cannot be read ({err.strerror}); expected a TOML file "
-                             f"or a shipped sweep ({', '.join(sorted(shipped))})") from None
+            raise InputError(
+                f"{source}: cannot be read ({err.strerror}); expected a TOML file "
+                f"or a shipped sweep ({', '.join(sorted(shipped))})"
+            ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -19,7 +19,13 @@ import numpy as np
 from hhc.errors import InputError
 from hhc.terrain.profiles import SampledTerrain
 
-__all__ = ["ISO8608_GD_N0_M3", "ISO8608_N0_CYCLES_M", "ISO8608_WAVINESS", "iso8608_psd_m3", "iso8608_profile"]
+__all__ = [
+    "ISO8608_GD_N0_M3",
+    "ISO8608_N0_CYCLES_M",
+    "ISO8608_WAVINESS",
+    "iso8608_psd_m3",
+    "iso8608_profile",
+]
 
 #: Reference spatial frequency n0, cycles/m.
 ISO8608_N0_CYCLES_M = 0.1
@@ -69,12 +75,18 @@ def iso8608_profile(
         Distance of the first sample. The profile has zero mean.
     """
     level = _class_level(road_class)
-    for name, value in (("length_m", length_m), ("dx_m", dx_m), ("n_min_cycles_m", n_min_cycles_m),
-                        ("n_max_cycles_m", n_max_cycles_m)):
+    for name, value in (
+        ("length_m", length_m),
+        ("dx_m", dx_m),
+        ("n_min_cycles_m", n_min_cycles_m),
+        ("n_max_cycles_m", n_max_cycles_m),
+    ):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise InputError(f"{name} = {value!r}: expected a finite number > 0")
     if n_max_cycles_m <= n_min_cycles_m:
-        raise InputError(f"n_max_cycles_m = {n_max_cycles_m!r}: expected > n_min_cycles_m = {n_min_cycles_m!r}")
+        raise InputError(
+            f"n_max_cycles_m = {n_max_cycles_m!r}: expected > n_min_cycles_m = {n_min_cycles_m!r}"
+        )
     rng = np.random.default_rng(seed)
     n_points = int(math.ceil(length_m / dx_m))
     n_points += n_points % 2  # even length for the FFT
@@ -84,7 +96,9 @@ def iso8608_profile(
     n = k * dn
     keep = (n >= n_min_cycles_m) & (n <= n_max_cycles_m) & (k > 0) & (k < n_points // 2)
     amplitude = np.zeros(k.size)
-    amplitude[keep] = np.sqrt(2.0 * level * (n[keep] / ISO8608_N0_CYCLES_M) ** (-ISO8608_WAVINESS) * dn)
+    amplitude[keep] = np.sqrt(
+        2.0 * level * (n[keep] / ISO8608_N0_CYCLES_M) ** (-ISO8608_WAVINESS) * dn
+    )
     phase = rng.uniform(0.0, 2.0 * np.pi, size=k.size)
     spectrum = 0.5 * n_points * amplitude * np.exp(1j * phase)
     z = np.fft.irfft(spectrum, n=n_points)

@@ -37,7 +37,9 @@ def _column(header: list[str], field: str, unit_arg: str | None, source: str) ->
                 )
             if unit_arg is not None:
                 if unit_arg not in LENGTH_UNITS_M:
-                    raise InputError(f"{field}_unit = {unit_arg!r}: expected one of {sorted(LENGTH_UNITS_M)}")
+                    raise InputError(
+                        f"{field}_unit = {unit_arg!r}: expected one of {sorted(LENGTH_UNITS_M)}"
+                    )
                 if unit is not None and unit != unit_arg:
                     raise InputError(
                         f"{source}: column {header[i].strip()!r} says {unit!r} but {field}_unit = {unit_arg!r}; "
@@ -76,11 +78,17 @@ def read_terrain_csv(
         try:
             text = Path(source).read_text(encoding="utf-8")
         except OSError as exc:
-            raise InputError(f"{label}: cannot be read ({exc.strerror}); expected a readable CSV file") from exc
+            raise InputError(
+                f"{label}: cannot be read ({exc.strerror}); expected a readable CSV file"
+            ) from exc
     else:
         label = "terrain CSV"
         text = source.read()
-    rows = [r for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#")) if r]
+    rows = [
+        r
+        for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#"))
+        if r
+    ]
     if not rows:
         raise InputError(f"{label}: empty; expected a header row and at least two data rows")
     header, data = rows[0], rows[1:]
@@ -98,7 +106,9 @@ def read_terrain_csv(
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
-                raise InputError(f"{label} line {row_no}: {field} = {cell!r}; expected a finite number")
+                raise InputError(
+                    f"{label} line {row_no}: {field} = {cell!r}; expected a finite number"
+                )
             target[row_no - 2] = value
         if row_no > 2 and d[row_no - 2] <= d[row_no - 3]:
             raise InputError(

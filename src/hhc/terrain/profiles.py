@@ -226,7 +226,9 @@ class SampledTerrain(Terrain):
                 "expected two 1-D arrays of the same length >= 2"
             )
         if not (np.all(np.isfinite(d)) and np.all(np.isfinite(z))):
-            raise InputError(f"{self.name}: distance or elevation has non-finite values; expected finite numbers")
+            raise InputError(
+                f"{self.name}: distance or elevation has non-finite values; expected finite numbers"
+            )
         bad = np.nonzero(np.diff(d) <= 0)[0]
         if bad.size:
             i = int(bad[0]) + 1

@@ -68,8 +68,11 @@ class Travel:
     start_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, value, low in (("speed_m_s", self.speed_m_s, 0.0), ("header_lead_m", self.header_lead_m, 0.0),
-                                 ("wheelbase_m", self.wheelbase_m, 0.0)):
+        for name, value, low in (
+            ("speed_m_s", self.speed_m_s, 0.0),
+            ("header_lead_m", self.header_lead_m, 0.0),
+            ("wheelbase_m", self.wheelbase_m, 0.0),
+        ):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= low):
                 raise InputError(f"{name} = {value!r}: expected a finite number >= {low:g}")
         if not math.isfinite(self.start_m):
