@@ -19,10 +19,10 @@ def limits_json(tmp_path_factory):
 def test_json_poles_and_zeros(limits_json):
     data, _ = limits_json
     # Eq. (20), Section IV-B: wn within 1 %, zeta within 0.005 (issue acceptance)
-    for got, wn, zeta in zip(data["poles"], ref.EQ20_POLES_HZ, ref.EQ20_POLE_ZETA):
+    for got, wn, zeta in zip(data["poles"], ref.EQ20_POLES_HZ, ref.EQ20_POLE_ZETA, strict=False):
         assert got["wn_hz"] == pytest.approx(wn, rel=0.01)
         assert got["zeta"] == pytest.approx(zeta, abs=0.005)
-    for got, wn, zeta in zip(data["zeros"], ref.EQ20_ZEROS_HZ, ref.EQ20_ZERO_ZETA):
+    for got, wn, zeta in zip(data["zeros"], ref.EQ20_ZEROS_HZ, ref.EQ20_ZERO_ZETA, strict=False):
         assert got["wn_hz"] == pytest.approx(wn, rel=0.01)
         assert got["zeta"] == pytest.approx(zeta, abs=0.005)
 

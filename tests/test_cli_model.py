@@ -15,7 +15,9 @@ def test_linearize_json_matches_eq20(capsys, tmp_path):
     assert {"poles", "zeros", "hf_gain", "operating_point"} <= set(data)
     # issue 3 acceptance: Eq. (20) natural frequencies within 5 %, damping within 0.02
     eq20 = json.loads(run(capsys, "limits", "--json", "--out", str(tmp_path))[1])
-    for got, want in zip(data["poles"] + data["zeros"], eq20["poles"] + eq20["zeros"]):
+    for got, want in zip(
+        data["poles"] + data["zeros"], eq20["poles"] + eq20["zeros"], strict=False
+    ):
         assert got["wn_hz"] == pytest.approx(want["wn_hz"], rel=0.05)
         assert got["zeta"] == pytest.approx(want["zeta"], abs=0.02)
     assert data["hf_gain"] == pytest.approx(ref.EQ20_HF_GAIN, rel=0.10)  # Eq. (20), 10 %

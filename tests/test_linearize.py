@@ -33,7 +33,7 @@ def test_matches_eq20(lin):
     for model, target in ((lin.poles, paper.EQ20_POLES), (lin.zeros, paper.EQ20_ZEROS)):
         m, t = _upper(model), _upper(target)
         assert len(m) == len(t) == 2
-        for a, b in zip(m, t):
+        for a, b in zip(m, t, strict=False):
             assert abs(a) == pytest.approx(abs(b), rel=0.05)
             assert -a.real / abs(a) == pytest.approx(-b.real / abs(b), abs=0.02)
     # one integrator (velocity input)
@@ -76,7 +76,7 @@ def test_fd_error_small(lin):
 
 
 def test_jacobians_exact_on_polynomial():
-    fun = lambda z: np.array([z[0] ** 3 + z[1], np.sin(z[1]) * z[0]])  # noqa: E731
+    fun = lambda z: np.array([z[0] ** 3 + z[1], np.sin(z[1]) * z[0]])
     z0 = np.array([0.7, -0.3])
     jac, err = jacobians(fun, z0, np.array([1e-3, 1e-3]))
     exact = np.array([[3 * 0.7**2, 1.0], [np.sin(-0.3), 0.7 * np.cos(-0.3)]])

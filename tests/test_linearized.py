@@ -38,7 +38,7 @@ def test_linearized_matches_eq20_within_5_percent():
     # issue acceptance: natural frequencies of the linearized plant within 5 % of Eq. (20)
     poles, zeros = transmission_modes(plant_tf("linearized"))
     eq20_poles, eq20_zeros = transmission_modes(plant_tf("published"))
-    for a, b in zip(poles + zeros, eq20_poles + eq20_zeros):
+    for a, b in zip(poles + zeros, eq20_poles + eq20_zeros, strict=False):
         assert a.wn_hz == pytest.approx(b.wn_hz, rel=0.05)
 
 

@@ -44,7 +44,7 @@ def test_momentum_equations_match_newton_euler():
     x = np.array([1.85, -0.02, -0.07, 500.0, 120.0])
     u = np.array([0.08, 0.0, 0.0, 0.0, 0.0, 0.0, 0.4])
     qd = mb.velocity_from_momenta_kernel(x, u[0], PACKED)
-    y = dict(zip(mb.OUTPUTS, mb.velocity_output_kernel(x, u, PACKED)))
+    y = dict(zip(mb.OUTPUTS, mb.velocity_output_kernel(x, u, PACKED), strict=False))
     xf = np.r_[x[:3], qd]
     uf = np.array([y["F_l"], 0, 0, 0, 0, 0])
     qdd = mb.force_rhs_kernel(xf, uf, PACKED)[3:]

@@ -2,6 +2,7 @@
 
 import math
 
+import pydantic
 import pytest
 
 from hhc.errors import InputError
@@ -22,7 +23,7 @@ def test_defaults_are_table_i():
 
 def test_frozen():
     p = MachineParams()
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError):
         p.m_h_kg = 1.0
 
 

@@ -19,10 +19,10 @@ def test_eq20_structure():
 def test_eq20_modes_match_text():
     poles, zeros = transmission_modes(published_plant())
     # Eq. (20) / Section IV-B: natural frequency within 1 %, damping within 0.005
-    for mode, wn, zeta in zip(poles, ref.EQ20_POLES_HZ, ref.EQ20_POLE_ZETA):
+    for mode, wn, zeta in zip(poles, ref.EQ20_POLES_HZ, ref.EQ20_POLE_ZETA, strict=False):
         assert mode.wn_hz == pytest.approx(wn, rel=0.01)
         assert mode.zeta == pytest.approx(zeta, abs=0.005)
-    for mode, wn, zeta in zip(zeros, ref.EQ20_ZEROS_HZ, ref.EQ20_ZERO_ZETA):
+    for mode, wn, zeta in zip(zeros, ref.EQ20_ZEROS_HZ, ref.EQ20_ZERO_ZETA, strict=False):
         assert mode.wn_hz == pytest.approx(wn, rel=0.01)
         assert mode.zeta == pytest.approx(zeta, abs=0.005)
 

@@ -144,7 +144,7 @@ def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
     for table_id, source in sources.items():
         keyed = [(k, v, text) for k, v, text in parsed.tables[table_id] if k is not None]
         assert len(keyed) >= 6, table_id  # the table really carries numbers
-        for key, shown, text in keyed:
+        for key, shown, _text in keyed:
             value = _at(source, key)
             assert _same(shown, value), (table_id, key, shown, value)
     # and the displayed text is that value, formatted: spot checks against the paper's tables

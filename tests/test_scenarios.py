@@ -121,7 +121,7 @@ def test_bad_terrain_csv_exit_2(tmp_path, capsys, csv_text, needle):
     f = tmp_path / "field.csv"
     f.write_text(csv_text)
     code, out, err = run(
-        capsys, "simulate", "paper-blocks", "--set", 'terrain={kind = "csv", path = "%s"}' % f
+        capsys, "simulate", "paper-blocks", "--set", f'terrain={{kind = "csv", path = "{f}"}}'
     )
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
 
@@ -138,7 +138,7 @@ def test_measured_csv_terrain_runs(tmp_path, capsys):
         "field-iso-c",
         "--json",
         "--set",
-        'terrain={kind = "csv", path = "%s"}' % f,
+        f'terrain={{kind = "csv", path = "{f}"}}',
         "--set",
         "duration_s=20",
     )
@@ -211,7 +211,7 @@ def _arrays(result):
 @pytest.mark.parametrize("name", sorted(shipped_scenarios()))
 def test_contract_every_scenario(name):
     a, b = _arrays(_contract_run(name)), _arrays(_contract_run(name))
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=False):
         assert np.all(np.isfinite(x))
         np.testing.assert_array_equal(x, y)  # same seed, same result
 

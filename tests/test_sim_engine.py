@@ -96,7 +96,7 @@ def test_valve_limits_dead_band_match_method_of_steps():
         delay_s=0.3, valve=True, current_limit_a=1.2, velocity_limit_m_s=0.03, dead_band_a=0.05
     )
     duration = 10.0
-    ref = lambda t: _step(t, 0.5, 0.3)  # noqa: E731
+    ref = lambda t: _step(t, 0.5, 0.3)
     res = simulate(plant, EQ30, act, step=StepConfig(duration_s=duration), reference_m=ref)
     t, h = reference_response(
         plant.a,
@@ -137,7 +137,7 @@ def test_p_dead_zone_settles_without_chattering():
     """Section III-A: P control with a dead zone of 10 % of a 1 m height range (+-0.05 m)."""
     noisy = SensorConfig(noise_std_m=0.005)
     step = StepConfig(duration_s=30.0)
-    ref = lambda t: _step(t, 1.0, 0.3)  # noqa: E731
+    ref = lambda t: _step(t, 1.0, 0.3)
     dz = simulate(
         "published",
         ControllerConfig.p(0.284, dead_zone_m=0.05),

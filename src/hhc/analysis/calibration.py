@@ -90,7 +90,7 @@ def _mode_residuals(label: str, model_roots, target_roots) -> list[Residual]:
     mod, tgt = _pairs(model_roots), _pairs(target_roots)
     if len(mod) != len(tgt):
         raise RuntimeError(f"model has {len(mod)} complex {label} pairs, Eq. (20) {len(tgt)}")
-    for k, (m, t) in enumerate(zip(mod, tgt), start=1):
+    for k, (m, t) in enumerate(zip(mod, tgt, strict=False), start=1):
         fm, ft = abs(m) / (2 * np.pi), abs(t) / (2 * np.pi)
         zm, zt = -m.real / abs(m), -t.real / abs(t)
         out.append(
@@ -227,7 +227,7 @@ def calibrate(
 
     def fun(z: np.ndarray) -> np.ndarray:
         try:
-            trial = replace(wide, **dict(zip(names, map(float, z))))
+            trial = replace(wide, **dict(zip(names, map(float, z), strict=False)))
             return _normalized(trial, height_m)
         except Exception:  # unreachable set point or invalid geometry: steer away
             return np.full(9, 1e3)
@@ -235,7 +235,7 @@ def calibrate(
     sol = least_squares(
         fun, np.array([free[n] for n in names]), x_scale=0.1, xtol=1e-12, ftol=1e-12, gtol=1e-12
     )
-    values = {n: float(v) for n, v in zip(names, sol.x)}
+    values = {n: float(v) for n, v in zip(names, sol.x, strict=False)}
     params = replace(start, **values)
     try:
         residuals = calibration_report(params, height_m)

@@ -112,7 +112,7 @@ def equilibrium_at_length(l_c_m: float, params: MachineParams | None = None) -> 
     z, res = _solve_body(float(l_c_m), packed, weight)
     x = np.array([l_c_m, z[0], z[1], 0.0, 0.0])
     u = np.zeros(7)
-    y = dict(zip(mb.OUTPUTS, mb.velocity_output_kernel(x, u, packed)))
+    y = dict(zip(mb.OUTPUTS, mb.velocity_output_kernel(x, u, packed), strict=False))
     link = linkage(float(l_c_m), float(z[0]), float(z[1]), params)
     return Equilibrium(
         l_c_m=float(l_c_m),

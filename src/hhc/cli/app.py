@@ -505,6 +505,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             case["linear_gain_db"],
             case["sim_phase_deg"],
             case["linear_phase_deg"],
+            strict=False,
         ):
             table.add_row(*(f"{v:.3f}" if i == 0 else f"{v:.2f}" for i, v in enumerate(row)))
         console.print(table)

@@ -63,7 +63,7 @@ def plot_error_distribution(cmp: Comparison, fig: Figure | None = None) -> Figur
     errors = [100 * row.run.result.error_m for row in cmp.rows]
     span = max(float(np.max(np.abs(e))) for e in errors) if errors else 1.0
     bins = np.linspace(-span, span, 121)
-    for i, (row, e) in enumerate(zip(cmp.rows, errors)):
+    for i, (row, e) in enumerate(zip(cmp.rows, errors, strict=False)):
         ax.hist(e, bins=bins, density=True, histtype="step", lw=1.4, color=f"C{i}", label=row.name)
     band = 100 * cmp.budget.band_m
     ax.axvline(-band, color="k", ls=":", lw=1)

@@ -60,7 +60,7 @@ def plot_root_locus(rl: RootLocus, ax=None, imag_max_rad_s: float = 16.0, real_m
         color="C0",
         label="open-loop zeros",
     )
-    for k, poles, marker in zip(rl.marked_gains, rl.marked_poles, _MARK_STYLES):
+    for k, poles, marker in zip(rl.marked_gains, rl.marked_poles, _MARK_STYLES, strict=False):
         ax.plot(
             poles.real,
             poles.imag,

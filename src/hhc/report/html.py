@@ -304,6 +304,7 @@ def _experiments_section(experiments: list[dict[str, Any]], figures: dict[str, P
                         c["linear_gain_db"],
                         c["sim_phase_deg"],
                         c["linear_phase_deg"],
+                        strict=False,
                     )
                 )
             ]

@@ -126,7 +126,7 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     machine = machine_overrides(plan.params)
     experiments = [load_scenario(name, machine) for name in PAPER_EXPERIMENTS]
     compared = [load_scenario(name, plan.scenario_overrides) for name in plan.scenarios]
-    for spec, source in compared:
+    for spec, _source in compared:
         if spec.experiment != "time":
             raise InputError(
                 f"--scenario {spec.name}: a {spec.experiment!r} experiment; expected a time experiment"

@@ -543,7 +543,7 @@ def _run_sweep(build: CaseBuild, progress: Progress | None) -> SweepResult:
         loop = prepare(build.plant, build.controller, build.actuator, build.sensor, step)
         amp = sw.amplitude_m
         res = loop.run(
-            lambda t, f=f: h0 + amp * np.sin(2 * np.pi * f * t),
+            lambda t, f=f, amp=amp: h0 + amp * np.sin(2 * np.pi * f * t),
             seed=build.spec.sensor.seed,
             band_m=build.spec.band_m,
         )

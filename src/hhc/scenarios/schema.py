@@ -204,7 +204,14 @@ class CsvTerrain(_Spec):
 
 
 TerrainSpec = Annotated[
-    FlatTerrain | BlocksTerrain | StepTerrain | RampTerrain | SineTerrain | SweptSineTerrain | IsoTerrain | CsvTerrain,
+    FlatTerrain
+    | BlocksTerrain
+    | StepTerrain
+    | RampTerrain
+    | SineTerrain
+    | SweptSineTerrain
+    | IsoTerrain
+    | CsvTerrain,
     Field(discriminator="kind"),
 ]
 

@@ -177,7 +177,7 @@ def published(zero_damping: float | None = None) -> LinearPlant:
             "published plant: expected Eq. (20)'s structure (an integrator, two pole and two zero pairs)"
         )
     sys = control.tf([gain], [1.0, 0.0])
-    for z, p in zip(z_pairs, p_pairs):
+    for z, p in zip(z_pairs, p_pairs, strict=False):
         num = np.real(np.poly([z, np.conj(z)]))
         den = np.real(np.poly([p, np.conj(p)]))
         sys = control.series(sys, control.ss(control.tf(num, den)))

@@ -34,7 +34,7 @@ class RunMetrics:
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> RunMetrics:
-        d = dict(zip(kernel.METRIC_NAMES, (float(v) for v in values)))
+        d = dict(zip(kernel.METRIC_NAMES, (float(v) for v in values), strict=False))
         d["ground_strikes"] = int(d["ground_strikes"])
         d["valve_reversals"] = int(d["valve_reversals"])
         return cls(**d)

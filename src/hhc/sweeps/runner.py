@@ -158,7 +158,7 @@ def loop_limits(build: CaseBuild) -> dict[str, Any]:
     stable, *rest = values
     # an unstable loop has no bandwidth, Ms or margin to speak of (``-`` in ``hhc limits``)
     rest = [_finite_or_nan(v) if stable else math.nan for v in rest]
-    return dict(zip(LIMIT_METRICS, (bool(stable), *rest)))
+    return dict(zip(LIMIT_METRICS, (bool(stable), *rest), strict=False))
 
 
 def evaluate_point(

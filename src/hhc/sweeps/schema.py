@@ -98,13 +98,18 @@ class SweepSpec(_Spec):
         """Every point as {key path: value}, in point-index order."""
         if self.mode == "grid":
             axes = [self.axis_values(i) for i in range(len(self.parameters))]
-            return [dict(zip(self.paths, combo)) for combo in itertools.product(*axes)]
+            return [
+                dict(zip(self.paths, combo, strict=False)) for combo in itertools.product(*axes)
+            ]
         rng = np.random.default_rng(self.seed)
         low = np.array([p.low for p in self.parameters])
         high = np.array([p.high for p in self.parameters])
         draws = rng.uniform(low, high, size=(self.n_samples, len(self.parameters)))
         return [
-            {p.path: _rounded(float(v), p.resolution) for p, v in zip(self.parameters, row)}
+            {
+                p.path: _rounded(float(v), p.resolution)
+                for p, v in zip(self.parameters, row, strict=False)
+            }
             for row in draws
         ]
 
