@@ -225,7 +225,9 @@ def test_resume_refuses_another_sweeps_table(tmp_path):
     other = _plan(
         tmp_path, GRID.replace("values = [0.1, 0.3]", "values = [0.2, 0.3]"), "other.toml"
     )
-    with pytest.raises(InputError, match="other parameter values"):
+    with pytest.raises(
+        InputError, match="changed since its rows were made: the sweep's parameters"
+    ):
         run_sweep(other, tmp_path / "out", workers=1)
 
 

@@ -41,6 +41,19 @@ def sweep(
         int,
         typer.Option("--workers", min=1, help="Local worker processes (ignored with --scheduler)."),
     ] = 2,
+    yes: Annotated[
+        bool,
+        typer.Option(
+            "--yes", help="Run a sweep of more than 100 000 points (size and time shown first)."
+        ),
+    ] = False,
+    restart: Annotated[
+        bool,
+        typer.Option(
+            "--restart",
+            help="Discard the table in --out and start a new one (a resume under a changed sweep, scenario or hhc is refused).",
+        ),
+    ] = False,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
@@ -51,7 +64,8 @@ def sweep(
     from hhc.sweeps import load_sweep, plan_sweep, run_sweep
 
     spec, source = load_sweep(file)
-    plan = plan_sweep(spec, source)  # every point is validated before anything is written
+    # every point is validated before anything is written
+    plan = plan_sweep(spec, source, confirmed=yes, workers=workers)
     console = Console()
     with _progress(not json_out and console.is_terminal) as progress:
         task = progress.add_task(f"sweep {spec.name}", total=len(plan.points))
@@ -61,8 +75,13 @@ def sweep(
             workers=workers,
             scheduler=scheduler,
             progress=lambda done, of: progress.update(task, completed=done, total=of),
+            restart=restart,
         )
-    figures = write_sweep_figure(run, out)
+    from hhc.output import StagedOutput
+
+    with StagedOutput(out) as stage:  # the figure replaces the last one only when it is whole
+        figures = stage.final(write_sweep_figure(run, stage.dir))
+        stage.commit()
     data = run.to_dict()
     data["figures"] = [str(p) for p in figures]
     if json_out:

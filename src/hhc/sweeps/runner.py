@@ -21,11 +21,12 @@ table is also written as ``DIR/<name>.parquet``.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,14 @@ from hhc.scenarios import load_scenario
 from hhc.scenarios.runner import CaseBuild, build_case, run_scenario
 from hhc.scenarios.schema import Scenario
 from hhc.sweeps.schema import SweepSpec
+from hhc.sweeps.store import (
+    append_row,
+    check_fingerprint,
+    fingerprint,
+    sweep_lock,
+    write_fingerprint,
+)
+from hhc.sweeps.workers import worker_pool
 
 __all__ = [
     "LIMIT_METRICS",
@@ -93,11 +102,16 @@ class SweepPlan:
         return ["point", *self.spec.paths, *LIMIT_METRICS, *RUN_METRICS]
 
 
-def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
+def plan_sweep(
+    spec: SweepSpec, source: str = "sweep file", confirmed: bool = False, workers: int = 2
+) -> SweepPlan:
     """Resolve the scenario and case and validate every point before anything runs.
 
-    Each parameter is first checked alone on the scenario (an unknown key path fails here
-    with the scenario's own message), then every point's keys on the case, machine keys
+    The sweep's size is checked first, before any point is made
+    (:func:`hhc.resources.check_sweep_size`: more than 1e5 points need ``confirmed``, more
+    than 5e6 are refused, each with the size and the estimated time on ``workers``). Each
+    parameter is then checked alone on the scenario (an unknown key path fails here with
+    the scenario's own message), then every point's keys on the case, machine keys
     included. Raises :class:`InputError`.
     """
     scenario, scenario_source = load_scenario(spec.scenario)
@@ -106,8 +120,16 @@ def plan_sweep(spec: SweepSpec, source: str = "sweep file") -> SweepPlan:
             f"{source}: scenario = {spec.scenario!r} is a {scenario.experiment!r} experiment; "
             "expected a time experiment (the sweep reads the run's error metrics)"
         )
-    points = spec.points()
     fixed = _fixed(spec)
+    from hhc.resources import check_sweep_size
+
+    try:
+        _, base = scenario.case_spec(scenario_source, fixed, spec.case)
+        steps = base.duration_s / base.dt_s if base.experiment == "time" else 0.0
+    except InputError:
+        steps = 0.0  # the checks below name the bad key
+    check_sweep_size(source, spec.n_points, steps, workers, confirmed)
+    points = spec.points()
     if spec.fixed:  # together: machine keys can depend on each other (I_h on m_h)
         try:
             checked, label = load_scenario(spec.scenario, spec.fixed)
@@ -290,40 +312,59 @@ class SweepRun:
 
 
 def _results_local(
-    plan: SweepPlan, todo: list[int], workers: int
+    plan: SweepPlan, todo: list[int], workers: int, close_fds: tuple[int, ...] = ()
 ) -> Iterator[tuple[int, dict[str, Any]]]:
     args = (plan.scenario, plan.scenario_source, plan.case)
     if workers == 1:
         for i in todo:
             yield _point_task(*args, i, plan.overrides(i))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = {pool.submit(_point_task, *args, i, plan.overrides(i)) for i in todo}
-        try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                for fut in done:
-                    yield fut.result()
-        finally:
-            for fut in pending:
-                fut.cancel()
+    pool = worker_pool(workers, close_fds)
+    try:
+        futures = [pool.submit(_point_task, *args, i, plan.overrides(i)) for i in todo]
+        for fut in as_completed(futures):  # each point as it finishes, in any order
+            yield fut.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _results_dask(
-    plan: SweepPlan, todo: list[int], address: str
+    plan: SweepPlan, todo: list[int], client: Any
 ) -> Iterator[tuple[int, dict[str, Any]]]:
-    from dask.distributed import Client, as_completed
+    from dask.distributed import as_completed as dask_completed
 
     args = (plan.scenario, plan.scenario_source, plan.case)
-    with Client(address) as client:
-        futures = [
-            client.submit(_point_task, *args, i, plan.overrides(i), pure=False) for i in todo
-        ]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        finally:
-            client.cancel(futures)
+    futures = [client.submit(_point_task, *args, i, plan.overrides(i), pure=False) for i in todo]
+    try:
+        for fut in dask_completed(futures):
+            yield fut.result()
+    finally:
+        client.cancel(futures)
+
+
+#: Seconds to wait for a Dask scheduler to answer.
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def connect_scheduler(address: str) -> Any:
+    """A Dask ``Client`` on ``address``; a malformed or unreachable address is one line."""
+    import re
+
+    if not re.fullmatch(r"(tcp|tls|inproc|ws|wss|ucx)://[^\s/:]+(:\d{1,5})?", address or ""):
+        raise InputError(
+            f"--scheduler = {address!r}: expected the address of a Dask scheduler, "
+            "tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+        )
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError) as err:
+        reason = " ".join(str(err).split())[:200] or type(err).__name__
+        raise InputError(
+            f"--scheduler = {address!r}: no Dask scheduler answered within "
+            f"{SCHEDULER_TIMEOUT_S:g} s ({reason}); expected a running scheduler at that address"
+        ) from None
 
 
 def run_sweep(
@@ -333,6 +374,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: Progress | None = None,
     max_points: int | None = None,
+    restart: bool = False,
 ) -> SweepRun:
     """Run the points not yet in ``out_dir/<name>.csv`` and write the table.
 
@@ -341,9 +383,12 @@ def run_sweep(
     plan : SweepPlan
         From :func:`plan_sweep`.
     out_dir : path
-        Directory of ``<name>.csv`` (appended row by row), ``<name>.parquet``.
+        Directory of ``<name>.csv`` (appended, flushed and fsynced row by row as each point
+        finishes), its fingerprint ``<name>.fingerprint.json``, its lock ``<name>.lock``
+        and ``<name>.parquet``.
     workers : int
-        Local worker processes (1: in this process). Ignored with ``scheduler``.
+        Local worker processes (1: in this process). Ignored with ``scheduler``. Workers
+        end when this process ends.
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://HOST:PORT``) to run the points on.
     progress : callable, optional
@@ -351,6 +396,9 @@ def run_sweep(
     max_points : int, optional
         Run at most this many new points, then stop (the sweep is resumed by a later call);
         the Parquet table is written only when the sweep is complete.
+    restart : bool
+        Discard an existing table of this name and start a new one (otherwise a table made
+        under another fingerprint is refused, see :mod:`hhc.sweeps.store`).
 
     Returns
     -------
@@ -360,36 +408,46 @@ def run_sweep(
         raise InputError(f"--workers = {workers}: expected a whole number >= 1")
     if max_points is not None and max_points < 0:
         raise InputError(f"max_points = {max_points}: expected a whole number >= 0")
+    from hhc.output import check_out_dir, replace_atomically
+
     out = Path(out_dir)
+    check_out_dir(out, "--out")
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / f"{plan.spec.name}.csv"
-    done = _finished(plan, csv_path)
-    todo = [i for i in range(len(plan.points)) if i not in done]
-    if max_points is not None:
-        todo = todo[:max_points]
+    parts = fingerprint(plan.spec, plan.scenario)
     total = len(plan.points)
-    with open(csv_path, "a", encoding="utf-8", newline="") as fh:
-        if fh.tell() == 0:
-            fh.write(_line(plan.columns))
-            fh.flush()
-        if progress:
-            progress(len(done), total)
-        if todo:
-            results = (
-                _results_dask(plan, todo, scheduler)
-                if scheduler
-                else _results_local(plan, todo, workers)
-            )
-            for n, (index, metrics) in enumerate(results, start=1):
-                fh.write(
-                    _line(_row(plan, index, metrics))
-                )  # one write per row: a kill leaves whole rows
-                fh.flush()
-                if progress:
-                    progress(len(done) + n, total)
-    table = read_table(csv_path)
-    parquet_path = None
-    if len(table) == total:
-        parquet_path = out / f"{plan.spec.name}.parquet"
-        table.to_parquet(parquet_path, index=False)
+    with contextlib.ExitStack() as stack:
+        # the scheduler is reached before anything is written: a bad address is one line
+        client = stack.enter_context(connect_scheduler(scheduler)) if scheduler else None
+        lock_fd = stack.enter_context(sweep_lock(csv_path, plan.source))
+        if restart:
+            csv_path.unlink(missing_ok=True)
+            (out / f"{plan.spec.name}.parquet").unlink(missing_ok=True)
+        check_fingerprint(csv_path, parts, plan.source)
+        done = _finished(plan, csv_path)
+        todo = [i for i in range(total) if i not in done]
+        if max_points is not None:
+            todo = todo[:max_points]
+        if not done:
+            write_fingerprint(csv_path, parts)
+        with open(csv_path, "a", encoding="utf-8", newline="") as fh:
+            if fh.tell() == 0:
+                append_row(fh, _line(plan.columns))
+            if progress:
+                progress(len(done), total)
+            if todo:
+                results = (
+                    _results_dask(plan, todo, client)
+                    if client is not None
+                    else _results_local(plan, todo, workers, close_fds=(lock_fd,))
+                )
+                for n, (index, metrics) in enumerate(results, start=1):
+                    append_row(fh, _line(_row(plan, index, metrics)))  # whole rows only
+                    if progress:
+                        progress(len(done) + n, total)
+        table = read_table(csv_path)
+        parquet_path = None
+        if len(table) == total:
+            parquet_path = out / f"{plan.spec.name}.parquet"
+            replace_atomically(parquet_path, lambda tmp: table.to_parquet(tmp, index=False))
     return SweepRun(plan, table, csv_path, parquet_path, len(todo), len(done))

@@ -84,6 +84,15 @@ class SweepSpec(_Spec):
         """The swept keys, in file order (the table's parameter columns)."""
         return [p.path for p in self.parameters]
 
+    @property
+    def n_points(self) -> int:
+        """How many points the sweep has, counted without making them."""
+        if self.mode == "random":
+            return int(self.n_samples or 0)
+        return math.prod(
+            len(p.values) if p.values is not None else int(p.count or 0) for p in self.parameters
+        )
+
     def axis_values(self, index: int) -> list[Any]:
         """The grid values of parameter ``index`` (explicit values or the linspace)."""
         p = self.parameters[index]

@@ -1,0 +1,189 @@
+"""Checked, atomic output (issue 12): a failed run never damages the last good one.
+
+Every command that writes follows the same two rules (SQLite's "write, then rename"):
+
+1. **check before computing**: :func:`check_out_dir` refuses an ``--out`` that is a file,
+   that cannot be created or written, or whose disk has less room than the output needs,
+   with one line, before anything is computed;
+2. **write, then rename**: :class:`StagedOutput` collects every file of a run in a hidden
+   staging directory inside ``--out`` and moves them into place, one ``os.replace`` each,
+   only when the whole run succeeded (:meth:`StagedOutput.commit`). A run that fails
+   (bad result, an exception, a file that cannot be replaced) removes its staging
+   directory and leaves the previous files byte for byte as they were.
+
+:func:`replace_atomically` does the same for one file.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from types import TracebackType
+
+from hhc.errors import InputError
+
+__all__ = ["check_out_dir", "replace_atomically", "StagedOutput", "MIN_FREE_BYTES"]
+
+#: Room a run needs on the output's disk at least, bytes (figures and tables of one run are
+#: a few MB; a larger need is passed to :func:`check_out_dir`).
+MIN_FREE_BYTES = 50 * 2**20
+
+
+def _existing_ancestor(path: Path) -> Path:
+    p = path.absolute()
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    return p
+
+
+def check_out_dir(
+    path: str | Path, option: str = "--out", need_bytes: int = MIN_FREE_BYTES
+) -> None:
+    """Refuse an output directory that cannot receive a run's files (one line).
+
+    ``path`` may not exist yet (it is created when the run commits). It must not be a file,
+    its nearest existing ancestor must be a directory in which a file can be created, and
+    that disk must have ``need_bytes`` free.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{option} = '{p}': is a file; expected a directory (created if missing)")
+    base = _existing_ancestor(p)
+    if not base.is_dir():
+        raise InputError(
+            f"{option} = '{p}': '{base}' is a file, so the directory cannot be created; "
+            "expected a directory path"
+        )
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".hhc-probe-", dir=base)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise InputError(
+            f"{option} = '{p}': cannot write in '{base}' ({err.strerror}); "
+            "expected a writable directory"
+        ) from None
+    free = shutil.disk_usage(base).free
+    if free < need_bytes:
+        raise InputError(
+            f"{option} = '{p}': {free / 2**20:.0f} MB free on its disk; "
+            f"expected at least {need_bytes / 2**20:.0f} MB for this run's output"
+        )
+
+
+def replace_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
+    """Call ``write(tmp)`` on a temporary name beside ``path``, then rename it onto ``path``.
+
+    If ``write`` raises, the temporary file is removed and ``path`` is untouched.
+    """
+    target = Path(path)
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        _fsync_file(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target
+
+
+def _fsync_file(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+class StagedOutput:
+    """A run's output, staged and moved into ``out`` only on success.
+
+    Use as a context manager::
+
+        with StagedOutput(out) as stage:
+            write_figures(result, stage.dir)     # any files, any subdirectories
+            stage.commit()                       # only when the whole result is good
+        paths = stage.final(paths_in_stage)      # where the files are now
+
+    Leaving the block without :meth:`commit` (an exception, or a result refused by the
+    caller) deletes the staging directory; ``out`` keeps exactly what it had.
+    """
+
+    def __init__(self, out: str | Path, option: str = "--out", need_bytes: int = MIN_FREE_BYTES):
+        self.out = Path(out)
+        self.option = option
+        check_out_dir(self.out, option, need_bytes)
+        self._dir: Path | None = None
+        self._existed = True
+        self.committed: list[Path] = []
+
+    def __enter__(self) -> StagedOutput:
+        self._existed = self.out.exists()
+        self.out.mkdir(parents=True, exist_ok=True)
+        self._dir = Path(tempfile.mkdtemp(prefix=".hhc-staging-", dir=self.out))
+        return self
+
+    @property
+    def dir(self) -> Path:
+        """The staging directory to write the run's files into."""
+        if self._dir is None:
+            raise RuntimeError("StagedOutput used outside its with-block")
+        return self._dir
+
+    def final(self, paths: Iterable[str | Path]) -> list[Path]:
+        """Where files written under :attr:`dir` are after the commit."""
+        return [self.out / Path(p).relative_to(self.dir) for p in paths]
+
+    def commit(self) -> list[Path]:
+        """Move every staged file into ``out`` (subdirectories kept); returns their paths.
+
+        Every target is checked first (none may be a directory), so that a file that
+        cannot be replaced refuses the whole commit rather than half of it.
+        """
+        staged = sorted(p for p in self.dir.rglob("*") if p.is_file())
+        targets = self.final(staged)
+        for target in targets:
+            if target.is_dir():
+                raise InputError(
+                    f"{self.option} = '{self.out}': '{target}' is a directory, so the new file "
+                    "cannot replace it; expected a file or nothing at that path"
+                )
+            for parent in target.parents:
+                if parent == self.out:
+                    break
+                if parent.exists() and not parent.is_dir():
+                    raise InputError(
+                        f"{self.option} = '{self.out}': '{parent}' is a file; expected a directory"
+                    )
+        for src, target in zip(staged, targets, strict=True):
+            _fsync_file(src)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, target)
+        self.committed = targets
+        return targets
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+            self._dir = None
+        try:  # a failed first run leaves no empty directory behind
+            if not self._existed and not self.committed and not any(self.out.iterdir()):
+                self.out.rmdir()
+        except OSError:
+            pass
