@@ -1,0 +1,92 @@
+"""Every shipped scenario, controller and study gives the numbers it gave before the refactor.
+
+``tests/reference/golden_before_refactor.json`` holds the ``--json`` output of the commands
+in ``tests/reference/golden_commands.py`` as the code at the commit named in the file gave
+them (written by ``tests/reference/make_golden.py``). Here the same commands run on the
+current code and every number must agree within 1e-12 relative (1e-15 absolute for numbers
+that are zero up to rounding); integers, booleans and strings exactly. Keys the current
+output adds are allowed; keys it lost are not. Numbers that changed by design are listed in
+``CHANGED_BY_DESIGN`` with the reason.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from hhc.cli import main
+
+REFERENCE = Path(__file__).parent / "reference"
+sys.path.insert(0, str(REFERENCE))
+from golden_commands import COMMANDS  # noqa: E402
+
+GOLDEN = json.loads((REFERENCE / "golden_before_refactor.json").read_text())["commands"]
+
+REL = 1e-12
+ABS = 1e-15
+#: (command key, JSON key) -> why the number changed on purpose.
+CHANGED_BY_DESIGN: dict[tuple[str, str], str] = {}
+
+
+def run_json(argv: list[str], out: Path) -> object:
+    args = [str(out) if a == "OUT" else a for a in argv]
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.suppress(SystemExit):
+        main(args)
+    return json.loads(buf.getvalue())
+
+
+def compare(command: str, old: object, new: object, path: str, errors: list[str]) -> None:
+    key = path.rsplit(".", 1)[-1].split("[")[0]
+    if (command, key) in CHANGED_BY_DESIGN:
+        return
+    if isinstance(old, dict):
+        if not isinstance(new, dict):
+            errors.append(f"{path}: was an object, now {type(new).__name__}")
+            return
+        for k, v in old.items():
+            if k not in new:
+                errors.append(f"{path}.{k}: missing")
+            else:
+                compare(command, v, new[k], f"{path}.{k}", errors)
+    elif isinstance(old, list):
+        if not isinstance(new, list) or len(new) != len(old):
+            errors.append(f"{path}: list of {len(old)}, now {new!r:.80}")
+            return
+        for i, (a, b) in enumerate(zip(old, new, strict=True)):
+            compare(command, a, b, f"{path}[{i}]", errors)
+    elif isinstance(old, float) and not isinstance(new, bool) and isinstance(new, (int, float)):
+        if not math.isclose(old, new, rel_tol=REL, abs_tol=ABS):
+            errors.append(f"{path}: {old!r} -> {new!r}")
+    elif isinstance(old, str) and old.startswith("/tmp/") and isinstance(new, str):
+        # a file in the temporary output directory: the same file name
+        if Path(old).name != Path(new).name:
+            errors.append(f"{path}: {old!r} -> {new!r}")
+    elif old != new or type(old) is not type(new):
+        errors.append(f"{path}: {old!r} -> {new!r}")
+
+
+@pytest.mark.parametrize(
+    "key, argv",
+    [
+        pytest.param(key, argv, id=key, marks=[pytest.mark.slow] if slow else [])
+        for key, argv, slow in COMMANDS
+    ],
+)
+def test_same_numbers_as_before_the_refactor(key, argv, tmp_path):
+    assert GOLDEN[key]["argv"] == argv, "the command list and the golden file disagree"
+    errors: list[str] = []
+    compare(key, GOLDEN[key]["output"], run_json(argv, tmp_path), key, errors)
+    assert not errors, f"{len(errors)} differences, first: " + "; ".join(errors[:8])
+
+
+def test_the_comparison_can_fail():
+    errors: list[str] = []
+    compare("x", {"a": [1.0, 2, "s"], "b": True}, {"a": [1.0 + 1e-9, 2, "s"], "b": 1}, "x", errors)
+    assert errors == ["x.a[0]: 1.0 -> 1.000000001", "x.b: True -> 1"]
