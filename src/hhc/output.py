@@ -16,16 +16,32 @@ Every command that writes follows the same two rules (SQLite's "write, then rena
 
 from __future__ import annotations
 
+import json
+import math
+import numbers
 import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import TracebackType
+from typing import Any
+
+import numpy as np
 
 from hhc.errors import InputError
 
-__all__ = ["check_out_dir", "replace_atomically", "StagedOutput", "MIN_FREE_BYTES"]
+__all__ = [
+    "check_out_dir",
+    "check_out_file",
+    "replace_atomically",
+    "StagedOutput",
+    "MIN_FREE_BYTES",
+    "json_safe",
+    "dumps_json",
+    "write_json",
+    "flag_nonfinite",
+]
 
 #: Room a run needs on the output's disk at least, bytes (figures and tables of one run are
 #: a few MB; a larger need is passed to :func:`check_out_dir`).
@@ -76,6 +92,14 @@ def check_out_dir(
         )
 
 
+def check_out_file(path: str | Path, option: str) -> None:
+    """Refuse an output file path that is a directory or whose directory cannot be written."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{option} = '{p}': is a directory; expected a file path")
+    check_out_dir(p.parent, option=f"{option} = '{p}': its directory", need_bytes=2**20)
+
+
 def replace_atomically(path: str | Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` on a temporary name beside ``path``, then rename it onto ``path``.
 
@@ -86,6 +110,7 @@ def replace_atomically(path: str | Path, write: Callable[[Path], object]) -> Pat
     os.close(fd)
     tmp = Path(name)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         write(tmp)
         _fsync_file(tmp)
         os.replace(tmp, target)
@@ -93,6 +118,12 @@ def replace_atomically(path: str | Path, write: Callable[[Path], object]) -> Pat
         tmp.unlink(missing_ok=True)
         raise
     return target
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _fsync_file(path: Path) -> None:
@@ -126,12 +157,14 @@ class StagedOutput:
         check_out_dir(self.out, option, need_bytes)
         self._dir: Path | None = None
         self._existed = True
+        self._staged_root = Path("/nonexistent-hhc-staging")
         self.committed: list[Path] = []
 
     def __enter__(self) -> StagedOutput:
         self._existed = self.out.exists()
         self.out.mkdir(parents=True, exist_ok=True)
         self._dir = Path(tempfile.mkdtemp(prefix=".hhc-staging-", dir=self.out))
+        self._staged_root = self._dir
         return self
 
     @property
@@ -140,6 +173,17 @@ class StagedOutput:
         if self._dir is None:
             raise RuntimeError("StagedOutput used outside its with-block")
         return self._dir
+
+    def moved(self, path: str | Path | None) -> Path | None:
+        """Where one file written under :attr:`dir` is after the commit (None stays None)."""
+        if path is None:
+            return None
+        p = Path(path)
+        return (
+            self.out / p.relative_to(self._staged_root)
+            if p.is_relative_to(self._staged_root)
+            else p
+        )
 
     def final(self, paths: Iterable[str | Path]) -> list[Path]:
         """Where files written under :attr:`dir` are after the commit."""
@@ -187,3 +231,55 @@ class StagedOutput:
                 self.out.rmdir()
         except OSError:
             pass
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float (NaN, inf, also NumPy's) as ``None``.
+
+    JSON has no NaN or inf; hhc reports a value that is not finite as ``null`` and the run
+    it belongs to as diverged, never as ``inf``.
+    """
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, numbers.Integral):
+        return int(obj)
+    if isinstance(obj, numbers.Real):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    return obj
+
+
+def dumps_json(obj: Any) -> str:
+    """Indented JSON of :func:`json_safe` (``obj``), strict (no NaN/inf can slip through)."""
+    return json.dumps(json_safe(obj), indent=2, allow_nan=False)
+
+
+def write_json(path: str | Path, obj: Any) -> Path:
+    """Write :func:`dumps_json` (``obj``) to ``path`` atomically."""
+    text = dumps_json(obj)
+    return replace_atomically(path, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"))
+
+
+def flag_nonfinite(summary: dict[str, Any]) -> dict[str, Any]:
+    """Mark a run's summary ``diverged`` when any of its numbers is not finite.
+
+    A result that overflowed (gains of 1e308, say) is a diverged run, reported as such; its
+    non-finite numbers become ``None`` in JSON (:func:`json_safe`).
+    """
+
+    def finite(v: Any) -> bool:
+        if isinstance(v, (list, tuple)):
+            return all(finite(x) for x in v)
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            return True
+        return math.isfinite(float(v))
+
+    if not all(finite(v) for k, v in summary.items() if k != "diverged_at_s"):
+        summary["diverged"] = True
+    return summary

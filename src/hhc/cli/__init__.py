@@ -24,7 +24,9 @@ def main(argv: list[str] | None = None) -> None:
     if not argv:
         argv = ["--help"]
     try:
-        command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        status = command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        if isinstance(status, int) and status:  # typer.Exit(code) returns its code here
+            sys.exit(status)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:
@@ -32,6 +34,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1)
     except InputError as exc:
         print(f"hhc: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as exc:  # a file that cannot be read or written (disk full, ...): one line
+        where = f"'{exc.filename}': " if exc.filename else ""
+        print(f"hhc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
         # typer's usage errors (bad option value, missing argument) carry exit code 2 and

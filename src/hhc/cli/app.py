@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
@@ -63,7 +64,9 @@ def _machine(path: Path | None) -> MachineParams:
 
 
 def _print_json(obj: Any) -> None:
-    typer.echo(json.dumps(obj, indent=2, allow_nan=False))
+    from hhc.output import dumps_json
+
+    typer.echo(dumps_json(obj))  # NaN and inf as null
 
 
 @app.command()
@@ -112,12 +115,15 @@ def limits(
 ) -> None:
     """The fundamental-limits analysis of Section IV (poles, zeros, bandwidth, margins, stability)."""
     from hhc.analysis.limits import limits_study
+    from hhc.output import StagedOutput
     from hhc.plotting.limits import write_limits_figures
 
     params = _machine(machine)
-    designs = _design_rows(controllers, plant.value, params) if controllers else []
-    study = limits_study(params, plant.value, actuator.value)
-    figures = write_limits_figures(study, out)
+    with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
+        designs = _design_rows(controllers, plant.value, params) if controllers else []
+        study = limits_study(params, plant.value, actuator.value)
+        figures = stage.final(write_limits_figures(study, stage.dir))
+        stage.commit()
     if json_out:
         _print_json({**study.to_dict(), "designs": designs, "figures": [str(p) for p in figures]})
         return
@@ -152,18 +158,33 @@ def limits(
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
 
 
+def _controller_names(names: str) -> list[str]:
+    """The designs of ``--controllers a,b``: at least one, each known, none twice."""
+    from hhc.errors import InputError
+
+    wanted = [n.strip() for n in names.split(",")]
+    if not any(wanted):
+        raise InputError(
+            f"--controllers = {names!r}: no controller named; expected names from {', '.join(DESIGNS)}"
+        )
+    unknown = [n for n in wanted if n not in DESIGNS]
+    if unknown:
+        raise InputError(
+            f"--controllers = {names!r}: {', '.join(repr(n) for n in unknown)} unknown; "
+            f"expected comma-separated names from {', '.join(DESIGNS)}"
+        )
+    twice = sorted({n for n in wanted if wanted.count(n) > 1})
+    if twice:
+        raise InputError(f"--controllers = {names!r}: {', '.join(twice)} twice; expected each once")
+    return wanted
+
+
 def _design_rows(names: str, plant_kind: str, params: MachineParams) -> list[dict[str, Any]]:
     """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
     from hhc.analysis.limits import plant_tf
-    from hhc.controllers.design import DESIGN_NAMES, design_controller
-    from hhc.errors import InputError
+    from hhc.controllers.design import design_controller
 
-    wanted = [n.strip() for n in names.split(",") if n.strip()]
-    unknown = [n for n in wanted if n not in DESIGN_NAMES]
-    if unknown:
-        raise InputError(
-            f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
-        )
+    wanted = _controller_names(names)
     tf = plant_tf(plant_kind, params)
     rows = []
     for name in wanted:
@@ -273,16 +294,18 @@ def calibrate(
         table_ii_comparison,
     )
     from hhc.analysis.calibration import calibrate as do_calibrate
+    from hhc.output import check_out_file, replace_atomically
 
     params = _machine(machine)
+    if write is not None:
+        check_out_file(write, "--write")  # before the fit: writable, not a directory
     result = do_calibrate(params, height_m=height)
     table_ii = table_ii_comparison(result.params, height)
     if write is not None:
         fields = {"name": result.params.name, **FIXED_CHANGES, **result.values}
+        text = "".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items())
         write.parent.mkdir(parents=True, exist_ok=True)
-        write.write_text(
-            "".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items()), encoding="utf-8"
-        )
+        replace_atomically(write, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     if json_out:
         _print_json(
             {
@@ -367,14 +390,19 @@ def operating_points(
 ) -> None:
     """How poles, zeros, gains and the limits move with header height (nonlinear model)."""
     from hhc.analysis.operating_points import operating_point_study
+    from hhc.output import StagedOutput
     from hhc.plotting.limits import save_figure
     from hhc.plotting.operating_points import plot_operating_points
 
     params = _machine(machine)
-    study = operating_point_study(_heights(heights), params)
-    rows = study.to_rows()
-    out.mkdir(parents=True, exist_ok=True)
-    figures = save_figure(plot_operating_points(study), out, "operating_points")
+    wanted = _heights(heights)
+    with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
+        study = operating_point_study(wanted, params)
+        rows = study.to_rows()
+        figures = stage.final(
+            save_figure(plot_operating_points(study), stage.dir, "operating_points")
+        )
+        stage.commit()
     if json_out:
         _print_json({"rows": rows, "figures": [str(p) for p in figures]})
         return
@@ -437,12 +465,15 @@ def simulate(
     json_out: JsonOption = False,
 ) -> None:
     """Run a closed-loop scenario with the exact delay (Figs. 7, 9, 15; field runs)."""
+    from hhc.output import StagedOutput, check_out_dir, flag_nonfinite, write_json
     from hhc.plotting.limits import save_figure
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
 
     overrides = dict(parse_override(s) for s in (set_ or []))
     spec, source = load_scenario(scenario, overrides)
+    if out is not None:
+        check_out_dir(out)  # before computing: writable, not a file, room
     total_steps = sum(
         s.duration_s / s.dt_s if s.experiment == "time" else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
@@ -456,28 +487,44 @@ def simulate(
 
         result = run_scenario(spec, source, progress=tick, overrides=overrides)
     summary = result.to_dict()
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        files = []
-        for case in result.cases:
-            df = (
-                case.result.to_dataframe() if case.result is not None else case.sweep.to_dataframe()
-            )
-            path = out / f"{case.name}.csv"
-            df.to_csv(path, index=False)
-            df.to_parquet(out / f"{case.name}.parquet", index=False)
-            files += [str(path), str(out / f"{case.name}.parquet")]
-        files += [str(p) for p in save_figure(scenario_figure(result), out, spec.name)]
-        summary["files"] = files
-        (out / "summary.json").write_text(
-            json.dumps(summary, indent=2, allow_nan=False), encoding="utf-8"
-        )
+    for case_summary in summary["cases"]:
+        flag_nonfinite(case_summary)  # a metric that is not finite: the run diverged
+    diverged = [c for c in summary["cases"] if c.get("diverged")]
+    written: list[str] = []
+    if out is not None and not diverged:
+        with StagedOutput(out) as stage:  # the previous files stay until all are written
+            files = []
+            for case in result.cases:
+                df = (
+                    case.result.to_dataframe()
+                    if case.result is not None
+                    else case.sweep.to_dataframe()
+                )
+                path = stage.dir / f"{case.name}.csv"
+                df.to_csv(path, index=False)
+                df.to_parquet(stage.dir / f"{case.name}.parquet", index=False)
+                files += [path, stage.dir / f"{case.name}.parquet"]
+            files += save_figure(scenario_figure(result), stage.dir, spec.name)
+            written = [str(p) for p in stage.final(files)]
+            summary["files"] = written
+            write_json(stage.dir / "summary.json", summary)
+            stage.commit()
     if json_out:
         _print_json(summary)
-        return
-    _print_simulation_table(summary, spec)
-    if out is not None:
-        console.print(f"wrote {len(summary['files'])} files to {out}")
+    else:
+        _print_simulation_table(summary, spec)
+        if written:
+            console.print(f"wrote {len(written)} files to {out}")
+    if out is not None and diverged:
+        first = diverged[0]
+        at = first.get("diverged_at_s")
+        typer.echo(
+            f"hhc: not written: case {first['name']} DIVERGED"
+            + (f" at {at:.3f} s" if at is not None else "")
+            + f"; {out} keeps its previous files",
+            err=True,
+        )
+        raise typer.Exit(1)
 
 
 def _progress(show: bool):
@@ -507,8 +554,25 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             case["linear_phase_deg"],
             strict=False,
         ):
-            table.add_row(*(f"{v:.3f}" if i == 0 else f"{v:.2f}" for i, v in enumerate(row)))
+            table.add_row(
+                *(
+                    "DIVERGED"
+                    if v is None or not np.isfinite(v)
+                    else f"{v:.3f}"
+                    if i == 0
+                    else f"{v:.2f}"
+                    for i, v in enumerate(row)
+                )
+            )
         console.print(table)
+        if case.get("diverged"):
+            at = case.get("diverged_at_s")
+            console.print(
+                "DIVERGED"
+                + (f" at {at:.2f} s" if at is not None else "")
+                + ": the closed loop went unstable in the sine sweep; no gain or phase to compare"
+            )
+            return
         console.print(
             f"max |gain error| {case['max_gain_error_db']:.3f} dB, "
             f"max |phase error| {case['max_phase_error_deg']:.2f} deg"
@@ -526,17 +590,27 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
     ]
     for head in heads:
         table.add_column(
-            head, justify="left" if head in ("case", "status") else "right", no_wrap=head == "case"
+            head, justify="left" if head in ("case", "status") else "right", no_wrap=head in ("case", "status")
         )
+
+    def num(x: Any, scale: float, fmt: str) -> str:
+        return "-" if x is None or not np.isfinite(x) else format(scale * x, fmt)
+
     for c in summary["cases"]:
-        status = f"DIVERGED at {c['diverged_at_s']:.2f} s" if c["diverged"] else "ok"
+        at = c.get("diverged_at_s")
+        status = (
+            ("DIVERGED" + (f" at {at:.2f} s" if at is not None else "")) if c["diverged"] else "ok"
+        )
+        if c["diverged"]:  # the metrics of a truncated, blown-up run mean nothing
+            table.add_row(c["name"], "-", "-", "-", "-", "-", status)
+            continue
         table.add_row(
             c["name"],
-            f"{100 * c['rms_error_m']:.2f}",
-            f"{100 * c['max_error_m']:.2f}",
-            f"{100 * c['share_outside_band']:.1f} %",
+            num(c["rms_error_m"], 100, ".2f"),
+            num(c["max_error_m"], 100, ".2f"),
+            num(c["share_outside_band"], 100, ".1f") + " %",
             str(c["strikes"]),
-            f"{1000 * c['peak_cylinder_velocity_m_s']:.1f}",
+            num(c["peak_cylinder_velocity_m_s"], 1000, ".1f"),
             status,
         )
     console.print(table)
@@ -585,6 +659,7 @@ def compare(
     json_out: JsonOption = False,
 ) -> None:
     """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
+    from hhc.output import StagedOutput, check_out_dir, write_json
     from hhc.plotting.compare import write_compare_figures
     from hhc.scenarios import load_scenario, parse_override
     from hhc.studies.compare import compare_controllers
@@ -592,7 +667,8 @@ def compare(
 
     overrides = dict(parse_override(s) for s in (set_ or []))
     spec, source = load_scenario(scenario, overrides)
-    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    names = _controller_names(controllers)
+    check_out_dir(out)  # before computing: writable, not a file, room
     show = not json_out and console.is_terminal
     with _progress(show) as progress:
         task = progress.add_task(f"comparing on {spec.name}", total=len(names))
@@ -610,9 +686,11 @@ def compare(
             ),
         )
     data = result.to_dict()
-    figures = write_compare_figures(result, out)
-    data["figures"] = [str(p) for p in figures]
-    (out / "compare.json").write_text(json.dumps(data, indent=2, allow_nan=False), encoding="utf-8")
+    with StagedOutput(out) as stage:  # the previous files stay until all are written
+        figures = stage.final(write_compare_figures(result, stage.dir))
+        data["figures"] = [str(p) for p in figures]
+        write_json(stage.dir / "compare.json", data)
+        stage.commit()
     if json_out:
         _print_json(data["controllers"])
         return
@@ -731,11 +809,12 @@ def report(
     ] = Path("hhc-out/report"),
 ) -> None:
     """The study report: machine, limits, the paper's experiments, controllers, ground speed, what-ifs (one HTML file)."""
+    from hhc.output import StagedOutput
     from hhc.report import DEFAULT_SWEEPS, ReportPlan, run_report, write_report
     from hhc.scenarios import parse_override
     from hhc.studies.ground_speed import parse_budget
 
-    names = tuple(n.strip() for n in controllers.split(",") if n.strip())
+    names = tuple(_controller_names(controllers))
     plan = ReportPlan(
         params=_machine(machine),
         plant=plant.value,
@@ -748,20 +827,28 @@ def report(
         sweeps=tuple(sweep or DEFAULT_SWEEPS),
         workers=workers,
     )
-    with _progress(console.is_terminal) as progress:
+    stage = StagedOutput(out)  # checked before computing; replaced only when whole
+    with stage, _progress(console.is_terminal) as progress:
         task = progress.add_task("report", total=None)
         result = run_report(
             plan,
-            out,
+            stage.dir,
             progress=lambda what, done, of: progress.update(
                 task, description=f"report: {what}", completed=done, total=of
             ),
         )
+        # the sweep tables are read from where they will be once committed
+        result.sweeps[:] = [
+            replace(r, csv_path=stage.moved(r.csv_path), parquet_path=stage.moved(r.parquet_path))
+            for r in result.sweeps
+        ]
         progress.update(task, description="report: figures and HTML")
-        files = write_report(result, out)
+        files = write_report(result, stage.dir)
+        stage.commit()
+    html_path, json_path = stage.moved(files.html), stage.moved(files.json)
     console.print(result.binding.statement())
     console.print(
-        f"report: {files.html} ({len(files.figures)} figures embedded; numbers in {files.json})"
+        f"report: {html_path} ({len(files.figures)} figures embedded; numbers in {json_path})"
     )
 
 
