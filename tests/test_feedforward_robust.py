@@ -8,7 +8,8 @@ import pytest
 
 from hhc.controllers.lookahead import TerrainSensor, hedged_target, preview_targets
 from hhc.scenarios import load_scenario
-from hhc.scenarios.runner import _reference, build_case, feedforward_series
+from hhc.scenarios.case import build_case
+from hhc.scenarios.time_run import feedforward_series, reference_signal
 from hhc.sim import prepare
 from hhc.terrain import TrapezoidBlocks
 
@@ -83,27 +84,19 @@ def test_hedged_feedforward_beats_the_unhedged_at_the_delay_extremes(delay_s, va
     # the controller is designed for the nominal 0.3 s; the machine has the extreme delay
     spec, src = load_scenario("field-iso-c")
     name, nominal = spec.case_spec(src, FIELD, None)
-    _, perturbed = spec.case_spec(
-        src,
-        {
-            **FIELD,
-            "actuator.valve": True,
-            "actuator.delay_s": delay_s,
-            "machine.valve_bandwidth_hz": valve_hz,
-        },
-        None,
+    build = build_case(name, nominal, src).perturbed(
+        {"valve_bandwidth_hz": valve_hz}, delay_s=delay_s, valve=True
     )
-    build = build_case(name, perturbed, src, design_basis=nominal)
-    assert build.design.timing_hedge_s == 0.1 and build.design_delay_s == 0.3
-    loop = prepare(build.plant, build.controller, build.actuator, build.sensor, build.step)
+    assert build.design.timing_hedge_s == 0.1 and build.basis.delay_s == 0.3
+    loop = prepare(build.sim_plant, build.controller, build.actuator, build.sensor, build.step)
 
     def rms(b):
         r = loop.run(
-            _reference(b.spec),
+            reference_signal(b.spec.reference),
             b.terrain,
             b.travel,
-            seed=b.spec.sensor.seed,
-            band_m=b.spec.band_m,
+            seed=b.seed,
+            band_m=b.band_m,
             feedforward_m_s=feedforward_series(b),
         )
         return float(np.sqrt(np.mean(r.error_m**2)))

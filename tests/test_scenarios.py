@@ -43,7 +43,7 @@ def test_paper_step_settles_in_dead_zone_without_chattering():
     spec, src = load_scenario("paper-step")
     case = run_scenario(spec, src).cases[0]
     r = case.result
-    dz = case.build.controller.dead_zone_m
+    dz = case.case.controller.dead_zone_m
     settled = r.t_s > 3.0  # step at 1 s; the P loop with 0.3 s delay settles within 2 s
     assert np.all(np.abs(r.error_m[settled]) <= dz)
     # no chattering: the valve is shut once inside the band and does not reverse
@@ -230,7 +230,7 @@ def test_contract_terrain_and_controller(terrain, controller):
 def test_set_overrides_win_over_cases():
     spec, src = load_scenario("paper-blocks")
     res = run_scenario(spec, src, overrides={"actuator.delay_s": 0.1, "duration_s": 2.0})
-    assert all(c.build.actuator.delay_s == 0.1 for c in res.cases)
+    assert all(c.case.actuator.delay_s == 0.1 for c in res.cases)
 
 
 def test_load_scenario_errors():
@@ -242,7 +242,7 @@ def test_overrides_apply_to_scenarios_without_cases():
     spec, src = load_scenario("field-iso-c")
     res = run_scenario(spec, src, overrides={"duration_s": 2.0, "travel.speed_m_s": 1.0})
     assert res.cases[0].result.t_s[-1] == pytest.approx(2.0)
-    assert res.cases[0].build.travel.speed_m_s == 1.0
+    assert res.cases[0].case.travel.speed_m_s == 1.0
 
 
 def test_simulation_result_plot(tmp_path):

@@ -11,8 +11,9 @@ from scipy import integrate, signal
 from hhc.controllers.lookahead import SelfMeasuredGround, complementary_filters
 from hhc.params.io import machine_from_mapping
 from hhc.scenarios import load_scenario
-from hhc.scenarios.runner import build_case, commissioning
-from hhc.studies.robustness import perturbation_samples, robustness_study
+from hhc.scenarios.case import build_case
+from hhc.scenarios.time_run import commissioning
+from hhc.studies.robustness import perturbation_samples, robustness_study, split_sample
 from hhc.terrain import iso8608_profile
 
 DT = 0.001
@@ -41,10 +42,11 @@ def test_commissioning_identifies_the_perturbed_machines_effective_delay(seed):
     # whose response lags the nominal model differently (the fit puts that into the delay).
     spec, src, o, name, nominal, machine = _field("lookahead-sensor", {"sensor.seed": seed})
     errors = []
+    nominal_case = build_case(name, nominal, src)
     for sample in perturbation_samples(8, 3, machine, DT):
-        _, perturbed = spec.case_spec(src, {**o, **sample}, None)
-        build = build_case(name, perturbed, src, design_basis=nominal)
-        assert build.design_delay_s == pytest.approx(0.3)  # the design knows only the nominal
+        changes, delay_s, valve = split_sample(sample)
+        build = nominal_case.perturbed(changes, delay_s=delay_s, valve=valve)
+        assert build.basis.delay_s == pytest.approx(0.3)  # the design knows only the nominal
         ident = commissioning(build)
         errors.append(ident.delay_s - _effective_delay(build))
         assert ident.gain == pytest.approx(1.0, abs=0.05)  # the model's gain: within 5 %
@@ -58,9 +60,9 @@ def test_commissioning_follows_the_machine_not_the_design():
     # delays differ by 0.2 s within 5 ms, while the design delay is the same 0.3 s
     spec, src, o, name, nominal, _ = _field("lookahead-sensor")
     found = []
+    nominal_case = build_case(name, nominal, src)
     for delay in (0.2, 0.4):
-        _, perturbed = spec.case_spec(src, {**o, "actuator.delay_s": delay}, None)
-        build = build_case(name, perturbed, src, design_basis=nominal)
+        build = nominal_case.perturbed(delay_s=delay)
         found.append(commissioning(build).delay_s)
     assert found[1] - found[0] == pytest.approx(0.2, abs=0.005)
     assert found[0] == pytest.approx(0.2, abs=0.005)

@@ -10,7 +10,7 @@
 | ``lookahead-sensor`` | PI of Eq. (30) | forward terrain sensor, feedforward through an approximate plant inverse |
 | ``lookahead-map`` | PI of Eq. (30) | terrain map through GNSS, same feedforward |
 
-Through a scenario (:func:`hhc.scenarios.runner.feedforward_series`) the look-ahead leads by
+Through a scenario (:func:`hhc.scenarios.time_run.feedforward_series`) the look-ahead leads by
 the delay a commissioning test measured on the machine (:mod:`hhc.controllers.commissioning`)
 and predicts the body's motion from the ground the header's own height sensor measured on
 the way (:class:`~hhc.controllers.lookahead.SelfMeasuredGround`); both can be switched off

@@ -66,7 +66,7 @@ def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> F
     fig = fig or Figure(figsize=(9, 6.5))
     ax_h, ax_i = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     r = case.result
-    dz = case.build.controller.dead_zone_m
+    dz = case.case.controller.dead_zone_m
     ax_h.plot(r.t_s, r.h_ref_m, "k--", lw=1.0, label="reference")
     if dz > 0:
         ax_h.fill_between(
@@ -85,7 +85,7 @@ def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> F
     ax_h.legend(fontsize=8, loc="lower right")
     for a in (ax_h, ax_i):
         a.grid(True, alpha=0.3)
-    delay = case.build.actuator.delay_s
+    delay = case.case.actuator.delay_s
     ax_h.set_title(
         title or f"Closed-loop step response of the test bed, delay {delay:g} s (Fig. 7)"
     )
@@ -116,7 +116,7 @@ def plot_sweep(case: CaseResult, fig: Figure | None = None, title: str = "") -> 
     ax_m.legend(fontsize=8, loc="lower left")
     for a in (ax_m, ax_p):
         a.grid(True, which="both", alpha=0.3)
-    ax_m.set_title(title or f"Closed-loop Bode plot, {case.build.spec.plant.kind} plant (Fig. 9)")
+    ax_m.set_title(title or f"Closed-loop Bode plot, {case.case.spec.plant.kind} plant (Fig. 9)")
     fig.tight_layout()
     return fig
 
@@ -127,6 +127,6 @@ def scenario_figure(result: ScenarioResult) -> Figure:
     sc = result.scenario
     if sc.experiment == "sine-sweep":
         return plot_sweep(result.cases[0], title=f"{sc.name}: {sc.description}")
-    if len(result.cases) == 1 and result.cases[0].build.spec.reference.step_to_m is not None:
+    if len(result.cases) == 1 and result.cases[0].case.spec.reference.step_to_m is not None:
         return plot_step(result.cases[0], title=f"{sc.name}: {sc.description}")
     return plot_time_cases(result.cases, title=f"{sc.name}: {sc.description}")

@@ -14,18 +14,24 @@ from pathlib import Path
 from typing import Any
 
 from hhc.errors import InputError
-from hhc.scenarios.runner import CaseResult, ScenarioResult, SweepResult, build_case, run_scenario
+from hhc.scenarios.case import Case, build_case, build_cases, scenario_case
+from hhc.scenarios.runner import CaseResult, ScenarioResult, run_case, run_scenario
 from hhc.scenarios.schema import Scenario, apply_overrides, parse_override, parse_scenario
+from hhc.scenarios.sine_sweep import SineSweepResult
 
 __all__ = [
     "Scenario",
     "ScenarioResult",
     "CaseResult",
-    "SweepResult",
+    "SineSweepResult",
+    "Case",
     "load_scenario",
     "shipped_scenarios",
     "run_scenario",
+    "run_case",
     "build_case",
+    "build_cases",
+    "scenario_case",
     "parse_override",
 ]
 

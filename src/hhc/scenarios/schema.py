@@ -228,7 +228,7 @@ class TravelSpec(_Spec):
     start_m: float = 0.0
 
 
-class SweepSpec(_Spec):
+class SineSweepSpec(_Spec):
     """Closed-loop sine sweeps of the reference on level ground (Fig. 9)."""
 
     frequencies_hz: list[PositiveFloat] = Field(min_length=1)
@@ -264,7 +264,7 @@ class Scenario(_Spec):
     reference: ReferenceSpec = ReferenceSpec()
     terrain: TerrainSpec = FlatTerrain()
     travel: TravelSpec = TravelSpec()
-    sweep: SweepSpec | None = None
+    sweep: SineSweepSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(

@@ -35,6 +35,7 @@ import scipy.linalg
 from hhc.errors import InputError
 from hhc.models import multibody as mb
 from hhc.models.linearized import linearized_plant
+from hhc.models.plants import PlantModel
 from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
 from hhc.sim import kernel
@@ -53,6 +54,7 @@ __all__ = [
     "actuated",
     "discretize",
     "pack",
+    "for_simulation",
 ]
 
 #: Kernel plant kinds: linear with exact ZOH steps, linear with RK4 steps
@@ -402,3 +404,20 @@ def pack_nonlinear(
     dims = np.array([PLANT_NONLINEAR_RK4, 2 + plant.n_states, 2], dtype=np.int64)
     x0 = (0.0, 0.0) + tuple(float(v) for v in plant.equilibrium.x)
     return dims, pp, x0
+
+
+def for_simulation(model: PlantModel) -> LinearPlant | NonlinearPlant:
+    """The kernel's plant for a plant of the factory (:func:`hhc.models.plants.make_plant`).
+
+    ``published`` is the well-scaled cascade of :func:`published`; ``linearized`` the
+    7-state Eqs. (17)-(19) of :func:`linearized`; ``nonlinear`` the nonlinear model itself
+    (not its linearization), started at the equilibrium of the model's height; any other
+    kind (the test bed, an identified plant) is realized from its transfer function.
+    """
+    if model.kind == "published":
+        return published(model.options.get("zero_damping"))
+    if model.kind == "linearized":
+        return linearized(model.machine)
+    if model.kind == "nonlinear":
+        return NonlinearPlant(model.machine, height_m=model.height_m)
+    return LinearPlant.from_control(model.tf, name=model.label)

@@ -16,7 +16,8 @@ from typing import Any
 
 from hhc.controllers.design import DESIGN_NAMES
 from hhc.errors import InputError
-from hhc.scenarios.runner import CaseResult, build_case, run_scenario
+from hhc.scenarios.case import scenario_case
+from hhc.scenarios.runner import CaseResult, run_case
 from hhc.scenarios.schema import Scenario
 from hhc.studies.ground_speed import Budget, GroundSpeedResult, max_ground_speed
 from hhc.studies.robustness import RobustnessResult, robustness_study
@@ -108,26 +109,26 @@ def compare_controllers(
     budget = budget or Budget(band_m=scenario.band_m)
     overrides = dict(overrides or {})
     case, _ = scenario.case_spec(source, overrides, case)
-    # every design is built (and so checked) before anything runs
-    plans = []
+    # every design is built (and so checked) once, before anything runs
+    built = []
     for name in controllers:
         o = {**overrides, "controller.design": name, "band_m": budget.band_m}
-        spec = dict(scenario.case_specs(source, o))[case]
-        plans.append((name, o, build_case(case, spec, source)))
+        built.append(scenario_case(scenario, source, o, case))
     rows = []
-    for i, (name, o, build) in enumerate(plans):
-        fig = build.design.figures(build.plant_tf, build.actuator.delay_s)
-        run = run_scenario(scenario, source, overrides=o, only=case).cases[0]
+    for i, (name, c) in enumerate(zip(controllers, built, strict=True)):
+        assert c.design is not None
+        fig = c.design.figures(c.plant.tf, c.actuator.delay_s)
+        run = run_case(c)
         rob = (
-            robustness_study(scenario, source, o, n=robust_runs, seed=robust_seed, case=case)
+            robustness_study(c, n=robust_runs, seed=robust_seed, nominal=run.summary())
             if robust_runs
             else None
         )
-        spd = max_ground_speed(scenario, source, o, budget, case=case) if speed else None
+        spd = max_ground_speed(c, source, budget=budget) if speed else None
         rows.append(
             ControllerRow(
                 name,
-                build.design.description,
+                c.design.description,
                 fig.stable,
                 fig.bandwidth_hz,
                 fig.bandwidth_3db_hz,
@@ -139,5 +140,5 @@ def compare_controllers(
             )
         )
         if progress:
-            progress(name, i + 1, len(plans))
+            progress(name, i + 1, len(built))
     return Comparison(scenario, case, budget, rows)

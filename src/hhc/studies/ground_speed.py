@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hhc.errors import InputError
-from hhc.scenarios.runner import run_scenario
+from hhc.scenarios.case import Case, build_case
+from hhc.scenarios.runner import run_case
 from hhc.scenarios.schema import Scenario
 
 __all__ = ["Budget", "SpeedPoint", "GroundSpeedResult", "max_ground_speed", "parse_budget"]
@@ -97,54 +98,48 @@ class GroundSpeedResult:
         }
 
 
-def _run_at(
-    scenario: Scenario,
-    source: str,
-    overrides: dict[str, Any],
-    speed: float,
-    distance_m: float,
-    budget: Budget,
-    last: str,
-) -> SpeedPoint:
-    o = {
-        **overrides,
-        "travel.speed_m_s": speed,
-        "duration_s": distance_m / speed,
-        "band_m": budget.band_m,
-    }
-    case = run_scenario(scenario, source, overrides=o, only=last).cases[0].summary()
+def _run_at(case: Case, speed: float, distance_m: float, budget: Budget) -> SpeedPoint:
+    summary = run_case(case.with_speed(speed, distance_m / speed)).summary()
     return SpeedPoint(
         speed,
-        budget.passes(case),
-        case["rms_error_m"],
-        case["share_outside_band"],
-        case["strikes"],
-        case["diverged"],
+        budget.passes(summary),
+        summary["rms_error_m"],
+        summary["share_outside_band"],
+        summary["strikes"],
+        summary["diverged"],
     )
 
 
 def max_ground_speed(
-    scenario: Scenario,
+    case: Case | Scenario,
     source: str = "scenario",
     overrides: dict[str, Any] | None = None,
     budget: Budget | None = None,
     speed_range_m_s: tuple[float, float] = (0.5, 12.0),
     scan_points: int = 9,
     tolerance_m_s: float = 0.05,
-    case: str | None = None,
+    case_name: str | None = None,
 ) -> GroundSpeedResult:
     """Highest speed in ``speed_range_m_s`` meeting ``budget`` (coarse scan, then bisection).
 
-    The scenario must be a time experiment; ``case`` names the case (default the last).
+    ``case`` is a built :class:`~hhc.scenarios.case.Case` of a time experiment, or a
+    scenario whose case ``case_name`` (default the last, with ``overrides``) is built. The
+    controller is designed once; every speed runs the same distance with it.
     """
     budget = budget or Budget()
-    overrides = dict(overrides or {})
-    last, base = scenario.case_spec(source, overrides, case)
-    if base.experiment != "time":
+    if isinstance(case, Scenario):
+        name, spec = case.case_spec(source, dict(overrides or {}), case_name)
+        if spec.experiment != "time":
+            raise InputError(
+                f"{source}: max ground speed needs a time experiment, not {spec.experiment!r}"
+            )
+        case = build_case(name, spec, source)
+    if case.spec.experiment != "time":
         raise InputError(
-            f"{source}: max ground speed needs a time experiment, not {base.experiment!r}"
+            f"{source}: max ground speed needs a time experiment, not {case.spec.experiment!r}"
         )
-    distance = base.duration_s * base.travel.speed_m_s
+    case = case.with_band(budget.band_m)
+    distance = case.step.duration_s * case.travel.speed_m_s
     if distance <= 0:
         raise InputError(
             f"{source}: travel.speed_m_s * duration_s = 0 m: expected a distance > 0 to drive"
@@ -155,7 +150,7 @@ def max_ground_speed(
     last_pass = None
     first_fail = None
     for i in range(scan_points):
-        p = _run_at(scenario, source, overrides, lo_v + i * step, distance, budget, last)
+        p = _run_at(case, lo_v + i * step, distance, budget)
         points.append(p)
         if p.passed:
             last_pass = p.speed_m_s
@@ -169,7 +164,7 @@ def max_ground_speed(
     a, b = last_pass, first_fail
     while b - a > tolerance_m_s:
         mid = 0.5 * (a + b)
-        p = _run_at(scenario, source, overrides, mid, distance, budget, last)
+        p = _run_at(case, mid, distance, budget)
         points.append(p)
         a, b = (mid, b) if p.passed else (a, mid)
     return GroundSpeedResult(a, budget, points)

@@ -17,10 +17,17 @@ from typing import Any
 import numpy as np
 
 from hhc.params.machine import MachineParams
-from hhc.scenarios.runner import run_scenario
+from hhc.scenarios.case import Case, scenario_case
+from hhc.scenarios.runner import run_case
 from hhc.scenarios.schema import Scenario
 
-__all__ = ["PERTURBATIONS", "perturbation_samples", "RobustnessResult", "robustness_study"]
+__all__ = [
+    "PERTURBATIONS",
+    "perturbation_samples",
+    "perturbed_cases",
+    "RobustnessResult",
+    "robustness_study",
+]
 
 #: name -> (kind, low, high): "scale" multiplies the machine's value, "value" sets it.
 PERTURBATIONS: dict[str, tuple[str, float, float]] = {
@@ -93,31 +100,44 @@ class RobustnessResult:
         return float(max(r["rms_error_m"] for r in self.runs))
 
 
+def split_sample(sample: dict[str, Any]) -> tuple[dict[str, Any], float | None, bool | None]:
+    """A sample of :func:`perturbation_samples` as (machine changes, delay_s, valve)."""
+    machine = {k.split(".", 1)[1]: v for k, v in sample.items() if k.startswith("machine.")}
+    return machine, sample.get("actuator.delay_s"), sample.get("actuator.valve")
+
+
+def perturbed_cases(case: Case, n: int, seed: int) -> tuple[list[dict[str, Any]], list[Case]]:
+    """``n`` seeded samples and the case on each perturbed machine, controller kept."""
+    samples = perturbation_samples(n, seed, case.machine, case.step.dt_s)
+    cases = []
+    for s in samples:
+        machine, delay_s, valve = split_sample(s)
+        cases.append(case.perturbed(machine, delay_s=delay_s, valve=valve))
+    return samples, cases
+
+
 def robustness_study(
-    scenario: Scenario,
+    case: Case | Scenario,
     source: str = "scenario",
     overrides: dict[str, Any] | None = None,
     n: int = 20,
     seed: int = 0,
-    case: str | None = None,
+    case_name: str | None = None,
+    *,
+    nominal: dict[str, Any] | None = None,
 ) -> RobustnessResult:
-    """Run one case (default the last) nominally and on ``n`` seeded perturbations.
+    """Run a case nominally and on ``n`` seeded perturbations of its machine.
 
-    A named controller design is made once for the nominal case and kept for every
-    perturbed run: the perturbations are what the controller does not know.
+    ``case`` is a built :class:`~hhc.scenarios.case.Case`, or a scenario whose case
+    ``case_name`` (default the last, with ``overrides``) is built. The controller is the
+    case's, designed once for the nominal machine and kept for every perturbed run: the
+    perturbations are what the controller does not know. ``nominal``: the summary of the
+    nominal run if it was run already.
     """
-    overrides = dict(overrides or {})
-    last, base = scenario.case_spec(source, overrides, case)
-    from hhc.params.io import machine_from_mapping
-
-    machine = machine_from_mapping(base.machine, source=f"{source}: [machine]")
-    nominal = run_scenario(scenario, source, overrides=overrides, only=last).cases[0].summary()
-    samples = perturbation_samples(n, seed, machine, base.dt_s)
-    # the controller is designed once, for the nominal machine; only the plant is perturbed
-    runs = [
-        run_scenario(scenario, source, overrides={**overrides, **s}, only=last, design_basis=base)
-        .cases[0]
-        .summary()
-        for s in samples
-    ]
+    if isinstance(case, Scenario):
+        case = scenario_case(case, source, overrides, case_name)
+    if nominal is None:
+        nominal = run_case(case).summary()
+    samples, cases = perturbed_cases(case, n, seed)
+    runs = [run_case(c).summary() for c in cases]
     return RobustnessResult(nominal, runs, samples)

@@ -35,7 +35,8 @@ import pandas as pd
 from hhc.errors import InputError
 from hhc.params.io import machine_from_mapping
 from hhc.scenarios import load_scenario
-from hhc.scenarios.runner import CaseBuild, build_case, run_scenario
+from hhc.scenarios.case import Case, build_case
+from hhc.scenarios.runner import run_case
 from hhc.scenarios.schema import Scenario
 from hhc.sweeps.schema import SweepSpec
 
@@ -142,7 +143,7 @@ def _finite_or_nan(x: Any) -> float:
     return float("nan") if x is None else float(x)
 
 
-def loop_limits(build: CaseBuild) -> dict[str, Any]:
+def loop_limits(build: Case) -> dict[str, Any]:
     """Stability, bandwidths (Hz), Ms and delay margin (s) of the case's feedback loop on
     its linear plant with the exact delay; NaN but ``stable`` for an unstable loop."""
     if build.design is not None:
@@ -150,7 +151,7 @@ def loop_limits(build: CaseBuild) -> dict[str, Any]:
         values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
     else:
         from hhc.analysis.limits import analyze_loop
-        from hhc.scenarios.runner import loop_parts
+        from hhc.scenarios.sine_sweep import loop_parts
 
         pid, act = loop_parts(build)
         r = analyze_loop(build.plant_tf, pid, act, build.name)
@@ -167,8 +168,9 @@ def evaluate_point(
     """Limits and simulation metrics of one point (a pure function of its arguments, so
     it runs the same in this process, a worker process or on a Dask worker)."""
     _, case_spec = scenario.case_spec(source, overrides, case)
-    limits = loop_limits(build_case(case, case_spec, source))
-    summary = run_scenario(scenario, source, overrides=overrides, only=case).cases[0].summary()
+    built = build_case(case, case_spec, source)
+    limits = loop_limits(built)
+    summary = run_case(built).summary()
     return {**limits, **{k: summary[k] for k in RUN_METRICS}}
 
 

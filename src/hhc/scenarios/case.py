@@ -1,0 +1,434 @@
+"""A case, built once: the plant, the controller designed once, actuator, sensor, terrain, travel.
+
+:func:`build_case` turns one validated case of a scenario into a frozen :class:`Case`; every
+check runs there, before anything is simulated. Studies then vary the case without going
+back through the scenario file: :meth:`Case.with_speed` (a ground-speed search),
+:meth:`Case.perturbed` (a robustness sample: another machine, the same controller) and
+:meth:`Case.with_band`. The controller is designed once, for :attr:`Case.basis` (the plant
+model and delay the design was made for), and kept by every variant.
+
+The experiments that run a case are :mod:`hhc.scenarios.time_run` (the time run over the
+terrain) and :mod:`hhc.scenarios.sine_sweep` (the closed-loop Bode plot of Fig. 9).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import control
+
+from hhc import terrain as tr
+from hhc.controllers.design import Design, design_controller
+from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.errors import InputError
+from hhc.models.plants import PlantModel, make_plant
+from hhc.params.io import machine_from_mapping
+from hhc.params.machine import MachineParams
+from hhc.scenarios.schema import ControllerSpec, PreviewSpec, Scenario
+from hhc.sim import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, prepare
+from hhc.sim.plant import LinearPlant, NonlinearPlant, for_simulation
+
+__all__ = [
+    "Case",
+    "DesignBasis",
+    "build_case",
+    "build_cases",
+    "scenario_case",
+    "DEFAULT_DESIGN_PERIOD_S",
+]
+
+SimPlant = LinearPlant | NonlinearPlant
+
+#: Controller period of the sampled designs (Smith, LQG, skyhook) when the scenario sets none, s.
+DEFAULT_DESIGN_PERIOD_S = 0.01
+
+#: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
+#: map's noise, of the self-measured ground's height-sensor and accelerometer noise and of
+#: the commissioning test's sensor noise.
+SENSOR_PREVIEW_SEED_OFFSET = 1000
+MAP_PREVIEW_SEED_OFFSET = 2000
+SELF_MEASURED_SEED_OFFSET = 3000
+COMMISSIONING_SEED_OFFSET = 4000
+
+#: Filter time constant of the body-motion part of the feedforward with the self-measured
+#: tire ground, s: less than the preview's 0.1 s, which takes 43 % off the cancellation at
+#: the body's 1.37 Hz pitch mode; the quiet self-measured ground allows it (with the forward
+#: sensor's noisy reading of the tire ground it does not: there the preview's filter stays).
+SELF_MEASURED_BODY_FILTER_S = 0.07
+
+
+@dataclass(frozen=True, eq=False)
+class DesignBasis:
+    """What the controller was designed for: the plant model and the transport delay.
+
+    A perturbed case (:meth:`Case.perturbed`) keeps its nominal basis: the perturbations are
+    what the controller does not know.
+    """
+
+    plant: PlantModel
+    delay_s: float
+
+    @property
+    def tf(self) -> control.TransferFunction:
+        return self.plant.tf
+
+    @property
+    def machine(self) -> MachineParams:
+        return self.plant.machine
+
+    @cached_property
+    def tire_paths(self) -> control.StateSpace:
+        """Linear paths from the ground under the tires (z_f, z_f_dot, z_r, z_r_dot) to the
+        header height, at the design's operating point (for the body-motion feedforward)."""
+        from hhc.analysis.linearize import linearize
+
+        ss = linearize(self.plant.height_m, self.machine).ss
+        return ss["h", ["z_f", "z_f_dot", "z_r", "z_r_dot"]]
+
+
+@dataclass(frozen=True, eq=False)
+class Case:
+    """One case of a scenario, ready to run (see the module docstring).
+
+    ``plant`` is the factory's model (``plant.tf`` the python-control transfer function the
+    analysis uses; for the nonlinear model its linearization); ``sim_plant`` what the
+    kernel integrates. ``spec`` is the validated scenario the case was built from; the
+    variants change the objects, not ``spec``.
+    """
+
+    name: str
+    spec: Scenario
+    machine: MachineParams
+    plant: PlantModel
+    sim_plant: SimPlant
+    controller: ControllerConfig
+    actuator: ActuatorConfig
+    sensor: SensorConfig
+    step: StepConfig
+    terrain: tr.Terrain | None
+    travel: tr.Travel
+    design: Design | None
+    basis: DesignBasis
+    band_m: float
+
+    @property
+    def plant_tf(self) -> control.TransferFunction:
+        """The plant's transfer function (cylinder velocity -> height)."""
+        return self.plant.tf
+
+    @property
+    def seed(self) -> int:
+        """Seed of the sensor noise (the other noise streams are offsets from it)."""
+        return self.spec.sensor.seed
+
+    @property
+    def height_m(self) -> float:
+        """Header height set point, m."""
+        return self.spec.reference.height_m
+
+    def with_speed(self, speed_m_s: float, duration_s: float | None = None) -> Case:
+        """The same case at another ground speed (and run length), controller kept."""
+        t = self.spec.travel
+        travel = tr.Travel.from_machine(
+            self.machine,
+            speed_m_s,
+            header_lead_m=t.header_lead_m,
+            header_only=t.header_only,
+            start_m=t.start_m,
+        )
+        step = self.step
+        if duration_s is not None:
+            step = dataclasses.replace(step, duration_s=duration_s)
+        new = dataclasses.replace(self, travel=travel, step=step)
+        if "commissioned" in self.__dict__:  # the standing machine's test does not move
+            new.__dict__["commissioned"] = self.__dict__["commissioned"]
+        return new
+
+    def with_band(self, band_m: float) -> Case:
+        """The same case with another error band (m) for its metrics."""
+        return dataclasses.replace(self, band_m=band_m)
+
+    def perturbed(
+        self,
+        machine: Mapping[str, Any] | None = None,
+        *,
+        delay_s: float | None = None,
+        valve: bool | None = None,
+    ) -> Case:
+        """Another machine under the same controller: ``machine`` changes machine keys,
+        ``delay_s`` and ``valve`` the actuator. The design and its basis are kept."""
+        params = machine_from_mapping(machine or {}, source="perturbation", base=self.machine)
+        plant = make_plant(
+            self.plant.kind, params, self.plant.height_m, warn=False, **self.plant.options
+        )
+        a = self.spec.actuator
+        actuator = ActuatorConfig.from_machine(
+            params,
+            delay_s=self.actuator.delay_s if delay_s is None else delay_s,
+            valve=self.actuator.valve if valve is None else valve,
+            current_limit_a=self.actuator.current_limit_a,
+            velocity_limit_m_s=self.actuator.velocity_limit_m_s,
+            dead_band_a=a.dead_band_a,
+        )
+        t = self.spec.travel
+        travel = tr.Travel.from_machine(
+            params,
+            self.travel.speed_m_s,
+            header_lead_m=t.header_lead_m,
+            header_only=t.header_only,
+            start_m=t.start_m,
+        )
+        return dataclasses.replace(
+            self,
+            machine=params,
+            plant=plant,
+            sim_plant=for_simulation(plant),
+            actuator=actuator,
+            travel=travel,
+        )
+
+    @cached_property
+    def commissioned(self) -> Any:
+        """The commissioning test on this case's machine (see :mod:`hhc.scenarios.time_run`)."""
+        from hhc.scenarios.time_run import commissioning
+
+        return commissioning(self)
+
+
+def _terrain(spec: Any) -> tr.Terrain | None:
+    kind = spec.kind
+    fields = spec.model_dump(exclude={"kind"})
+    if kind == "flat":
+        return None
+    if kind == "blocks":
+        return tr.TrapezoidBlocks(**fields)
+    if kind == "step":
+        return tr.Step(**fields)
+    if kind == "ramp":
+        return tr.Ramp(**fields)
+    if kind == "sine":
+        return tr.Sine(**fields)
+    if kind == "swept-sine":
+        return tr.SweptSine(**fields)
+    if kind == "iso8608":
+        return tr.iso8608_profile(
+            fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"]
+        )
+    if kind == "csv":
+        return tr.read_terrain_csv(
+            fields["path"],
+            distance_unit=fields["distance_unit"],
+            elevation_unit=fields["elevation_unit"],
+        )
+    raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
+
+
+def _preview(name: str, p: PreviewSpec, seed: int) -> TerrainSensor | TerrainMap | None:
+    if name == "lookahead-sensor":
+        return TerrainSensor(
+            p.lead_m,
+            p.sample_rate_hz,
+            p.noise_std_m,
+            p.outlier_rate,
+            p.outlier_height_m,
+            p.median_window if p.median_window % 2 else p.median_window + 1,
+            seed + SENSOR_PREVIEW_SEED_OFFSET,
+        )
+    if name == "lookahead-map":
+        return TerrainMap(
+            p.map_resolution_m,
+            p.map_noise_std_m,
+            p.map_bias_m,
+            p.gnss_error_std_m,
+            p.gnss_correlation_s,
+            p.latency_s,
+            seed + MAP_PREVIEW_SEED_OFFSET,
+        )
+    return None
+
+
+def _body_filter_s(p: PreviewSpec) -> float:
+    if p.body_filter_s is not None:
+        return p.body_filter_s
+    return SELF_MEASURED_BODY_FILTER_S if p.tire_ground == "self-measured" else p.filter_s
+
+
+def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
+    """The engine's controller for a design: a PI/PID, or a discrete state space."""
+    if design.pid is not None:
+        pid = design.pid
+        return ControllerConfig(
+            kind="pid" if pid.kd else "pi",
+            kp_m_s_per_m=pid.kp,
+            ki_m_s_per_m_s=pid.ki,
+            kd_m_s_per_m_per_s=pid.kd,
+            derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
+            anti_windup=c.anti_windup,
+            tracking_time_s=c.tracking_time_s,
+            period_s=c.period_s,
+        )
+    return ControllerConfig.from_statespace(design.statespace)
+
+
+def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
+    c = spec.controller
+    assert c.design is not None
+    try:
+        design = design_controller(
+            c.design,
+            basis.tf,
+            basis.delay_s,
+            c.period_s or DEFAULT_DESIGN_PERIOD_S,
+            preview=_preview(c.design, c.preview, spec.sensor.seed),
+        )
+    except (ValueError, RuntimeError) as err:
+        raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
+    if design.preview is None:
+        return design
+    p = c.preview
+    tire_ground = None
+    if p.tire_ground == "self-measured":
+        s = spec.sensor
+        tire_ground = SelfMeasuredGround(
+            s.noise_std_m,
+            s.period_s or spec.dt_s,
+            p.accel_noise_m_s2_rt_hz,
+            p.ground_crossover_hz,
+            s.seed + SELF_MEASURED_SEED_OFFSET,
+        )
+    return dataclasses.replace(
+        design,
+        inverse=p.inverse,
+        filter_s=p.filter_s,
+        identify_delay=p.identify_delay,
+        identified_hedge_s=p.identified_hedge_s,
+        tire_ground=tire_ground,
+        body_filter_s=_body_filter_s(p),
+    )
+
+
+def _gains_config(c: ControllerSpec) -> ControllerConfig:
+    return ControllerConfig(
+        kind=c.kind,
+        kp_m_s_per_m=c.kp_m_s_per_m,
+        ki_m_s_per_m_s=c.ki_m_s_per_m_s,
+        kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s,
+        derivative_filter_s=c.derivative_filter_s,
+        dead_zone_m=c.dead_zone_m,
+        anti_windup=c.anti_windup,
+        tracking_time_s=c.tracking_time_s,
+        period_s=c.period_s,
+    )
+
+
+def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: bool = True) -> Case:
+    """Turn one validated case into a :class:`Case`; every check runs before any simulation.
+
+    A named ``controller.design`` is designed here, once, for the case's plant model and
+    delay. ``warn``: a :class:`~hhc.models.plants.PlantWarning` names machine keys the
+    plant ignores.
+
+    Examples
+    --------
+    >>> from hhc.scenarios import load_scenario
+    >>> from hhc.scenarios.case import build_case
+    >>> scenario, source = load_scenario("paper-blocks")
+    >>> name, spec = scenario.case_spec(source, case="case3-combine-delay")
+    >>> case = build_case(name, spec, source)
+    >>> case.plant.kind, case.actuator.delay_s, case.travel.speed_m_s
+    ('nonlinear', 0.3, 1.5)
+    >>> case.with_speed(3.0).travel.speed_m_s
+    3.0
+    """
+    params = machine_from_mapping(spec.machine, source=f"{source}: [machine]")
+    a = spec.actuator
+    actuator = ActuatorConfig.from_machine(
+        params,
+        delay_s=params.delay_s if a.delay_s is None else a.delay_s,
+        valve=a.valve,
+        current_limit_a=math.inf if a.current_limit_a is None else a.current_limit_a,
+        velocity_limit_m_s=math.inf if a.velocity_limit_m_s is None else a.velocity_limit_m_s,
+        dead_band_a=a.dead_band_a,
+    )
+    plant = make_plant(
+        spec.plant.kind,
+        params,
+        spec.reference.height_m,
+        warn=warn,
+        **({"zero_damping": spec.plant.zero_damping} if spec.plant.kind == "published" else {}),
+    )
+    sim_plant = for_simulation(plant)
+    basis = DesignBasis(plant, actuator.delay_s)
+    c = spec.controller
+    design = None if c.design is None else _design(spec, basis, source)
+    controller = _gains_config(c) if design is None else _design_config(design, c)
+    s = spec.sensor
+    sensor = SensorConfig(
+        period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz
+    )
+    step = StepConfig(duration_s=spec.duration_s, dt_s=spec.dt_s)
+    t = spec.travel
+    travel = tr.Travel.from_machine(
+        params,
+        t.speed_m_s,
+        header_lead_m=t.header_lead_m,
+        header_only=t.header_only,
+        start_m=t.start_m,
+    )
+    case = Case(
+        name,
+        spec,
+        params,
+        plant,
+        sim_plant,
+        controller,
+        actuator,
+        sensor,
+        step,
+        _terrain(spec.terrain),
+        travel,
+        design,
+        basis,
+        spec.band_m,
+    )
+    prepare(sim_plant, controller, actuator, sensor, step)  # refuses bad periods and delays now
+    if spec.experiment == "sine-sweep" and spec.sweep is None:
+        raise InputError(
+            f"{source}: experiment = 'sine-sweep' needs a [sweep] table (frequencies_hz, amplitude_m)"
+        )
+    return case
+
+
+def build_cases(
+    scenario: Scenario,
+    source: str = "scenario",
+    overrides: dict[str, Any] | None = None,
+    only: str | None = None,
+) -> list[Case]:
+    """Every case of ``scenario`` (or the one named ``only``), built before any runs.
+
+    ``overrides`` are dotted keys applied on top of every case (``hhc simulate --set``).
+    """
+    specs = scenario.case_specs(source, overrides)
+    if only is not None:
+        names = [name for name, _ in specs]
+        if only not in names:
+            raise InputError(f"{source}: case {only!r} not found; expected one of {names}")
+        specs = [(name, spec) for name, spec in specs if name == only]
+    return [build_case(name, spec, source) for name, spec in specs]
+
+
+def scenario_case(
+    scenario: Scenario,
+    source: str = "scenario",
+    overrides: dict[str, Any] | None = None,
+    case: str | None = None,
+) -> Case:
+    """One case of ``scenario`` by name (default: its last case), built."""
+    name, spec = scenario.case_spec(source, overrides, case)
+    return build_case(name, spec, source)
