@@ -590,7 +590,9 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
     ]
     for head in heads:
         table.add_column(
-            head, justify="left" if head in ("case", "status") else "right", no_wrap=head in ("case", "status")
+            head,
+            justify="left" if head in ("case", "status") else "right",
+            no_wrap=head in ("case", "status"),
         )
 
     def num(x: Any, scale: float, fmt: str) -> str:
