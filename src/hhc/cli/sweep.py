@@ -59,7 +59,7 @@ def sweep(
     ] = False,
 ) -> None:
     """What-if sweep: limits and simulated errors over a grid or seeded random sample of scenario keys."""
-    from hhc.cli.app import _progress
+    from hhc.cli.common import _progress
     from hhc.plotting.sweep import write_sweep_figure
     from hhc.sweeps import load_sweep, plan_sweep, run_sweep
 

@@ -1,0 +1,147 @@
+"""``hhc compare``: controllers side by side, robustness and ground speed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich import box
+from rich.table import Table
+
+from hhc.cli.common import (
+    DESIGNS,
+    JsonOption,
+    _print_json,
+    _progress,
+    console,
+)
+
+
+def compare(
+    scenario: Annotated[
+        str, typer.Argument(help="A shipped scenario or a TOML file (a time experiment).")
+    ],
+    controllers: Annotated[
+        str,
+        typer.Option(
+            "--controllers",
+            help="Comma-separated designs: pi-eq30, pi-tuned, smith, lqg, skyhook, lookahead-sensor, lookahead-map.",
+        ),
+    ] = ",".join(DESIGNS),
+    budget: Annotated[
+        str,
+        typer.Option(
+            "--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed."
+        ),
+    ] = "0.05:0.95:0",
+    case: Annotated[
+        str | None, typer.Option("--case", help="The scenario case to use (default: its last).")
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable."),
+    ] = None,
+    robust_runs: Annotated[
+        int,
+        typer.Option(
+            "--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip)."
+        ),
+    ] = 10,
+    no_speed: Annotated[
+        bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
+    ] = False,
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", help="Directory for the comparison figures and JSON.", file_okay=False
+        ),
+    ] = Path("hhc-out/compare"),
+    json_out: JsonOption = False,
+) -> None:
+    """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
+    from hhc.plotting.compare import write_compare_figures
+    from hhc.scenarios import load_scenario, parse_override
+    from hhc.studies.compare import compare_controllers
+    from hhc.studies.ground_speed import parse_budget
+
+    overrides = dict(parse_override(s) for s in (set_ or []))
+    spec, source = load_scenario(scenario, overrides)
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    show = not json_out and console.is_terminal
+    with _progress(show) as progress:
+        task = progress.add_task(f"comparing on {spec.name}", total=len(names))
+        result = compare_controllers(
+            spec,
+            source,
+            names,
+            overrides,
+            parse_budget(budget),
+            case,
+            robust_runs,
+            speed=not no_speed,
+            progress=lambda name, done, of: progress.update(
+                task, description=f"{spec.name}: {name}", completed=done
+            ),
+        )
+    data = result.to_dict()
+    figures = write_compare_figures(result, out)
+    data["figures"] = [str(p) for p in figures]
+    (out / "compare.json").write_text(json.dumps(data, indent=2, allow_nan=False), encoding="utf-8")
+    if json_out:
+        _print_json(data["controllers"])
+        return
+    table = Table(
+        title=f"{spec.name} v{spec.version}, {result.case}: budget {result.budget.describe()}",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
+    )
+    heads = [
+        "controller",
+        "BW Hz",
+        "Ms",
+        "DM s",
+        "RMS cm",
+        "max cm",
+        "hits",
+        "worst cm",
+        "vmax m/s",
+    ]
+    for h in heads:
+        table.add_column(
+            h, justify="left" if h == "controller" else "right", no_wrap=h == "controller"
+        )
+
+    def cm(x):
+        return "-" if x is None else f"{100 * x:.2f}"
+
+    def num(x, fmt):
+        return "-" if x is None else format(x, fmt)
+
+    for c in data["controllers"]:
+        rms = "DIVERGED" if c["diverged"] else cm(c["rms_error_m"])
+        worst = (
+            cm(c["worst_rms_error_m"])
+            if c["worst_rms_error_m"] is not None or not c["unstable_share"]
+            else f"{100 * c['unstable_share']:.0f} % unstable"
+        )
+        table.add_row(
+            c["name"],
+            num(c["bandwidth_hz"], ".3f"),
+            num(c["ms"], ".2f"),
+            num(c["delay_margin_s"], ".2f"),
+            rms,
+            cm(c["max_error_m"]),
+            str(c["strikes"]),
+            worst,
+            (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
+        )
+    console.print(table)
+    console.print(
+        "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; hits: ground strikes; "
+        f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "
+        "speed within the budget (>=: it passed at the top of the speed scan)"
+    )
+    console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")

@@ -1,0 +1,121 @@
+"""``hhc limits``: the fundamental-limits analysis of Section IV."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich import box
+from rich.table import Table
+
+from hhc.cli.common import (
+    ActuatorChoice,
+    JsonOption,
+    MachineOption,
+    PlantChoice,
+    _machine,
+    _print_json,
+    console,
+)
+from hhc.params import MachineParams
+
+
+def limits(
+    machine: MachineOption = None,
+    plant: Annotated[
+        PlantChoice,
+        typer.Option(
+            help="Plant: Eq. (20), Eqs. (17)-(19), or the nonlinear model linearized at h_set_m."
+        ),
+    ] = PlantChoice.published,
+    actuator: Annotated[
+        ActuatorChoice,
+        typer.Option(help="Actuator: pure delay (Eq. 23) or valve + delay (Eq. 22)."),
+    ] = ActuatorChoice.delay,
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Directory for Figs. 10-12 (PNG and SVG).", file_okay=False),
+    ] = Path("hhc-out/limits"),
+    controllers: Annotated[
+        str | None,
+        typer.Option(
+            "--controllers",
+            help="Also analyse these designs (comma-separated, see `hhc compare`) with the machine's delay.",
+        ),
+    ] = None,
+    json_out: JsonOption = False,
+) -> None:
+    """The fundamental-limits analysis of Section IV (poles, zeros, bandwidth, margins, stability)."""
+    from hhc.analysis.limits import limits_study
+    from hhc.plotting.limits import write_limits_figures
+
+    params = _machine(machine)
+    designs = _design_rows(controllers, plant.value, params) if controllers else []
+    study = limits_study(params, plant.value, actuator.value)
+    figures = write_limits_figures(study, out)
+    if json_out:
+        _print_json({**study.to_dict(), "designs": designs, "figures": [str(p) for p in figures]})
+        return
+    table = Table(
+        title=f"Fundamental limits: {params.name}, plant {plant.value}, actuator {actuator.value}"
+    )
+    for col in ("quantity", "hhc", "paper", "definition"):
+        table.add_column(col, overflow="fold")
+    for row in study.table_rows():
+        table.add_row(*row)
+    console.print(table)
+    if designs:
+        dt = Table(
+            title=f"designed controllers, delay {params.delay_s:g} s (feedback loop)",
+            box=box.SIMPLE_HEAD,
+        )
+        for h in ("controller", "stable", "BW 0 dB (Hz)", "BW -3 dB (Hz)", "Ms", "DM (s)"):
+            dt.add_column(
+                h, justify="left" if h == "controller" else "right", no_wrap=h == "controller"
+            )
+        for d in designs:
+            fmt = lambda x, f: "-" if x is None else format(x, f)
+            dt.add_row(
+                d["name"],
+                "yes" if d["stable"] else "NO",
+                fmt(d["bandwidth_hz"], ".3f"),
+                fmt(d["bandwidth_3db_hz"], ".3f"),
+                fmt(d["ms"], ".2f"),
+                fmt(d["delay_margin_s"], ".3f"),
+            )
+        console.print(dt)
+    console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
+
+
+def _design_rows(names: str, plant_kind: str, params: MachineParams) -> list[dict[str, Any]]:
+    """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
+    from hhc.analysis.limits import plant_tf
+    from hhc.controllers.design import DESIGN_NAMES, design_controller
+    from hhc.errors import InputError
+
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    unknown = [n for n in wanted if n not in DESIGN_NAMES]
+    if unknown:
+        raise InputError(
+            f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
+        )
+    tf = plant_tf(plant_kind, params)
+    rows = []
+    for name in wanted:
+        d = design_controller(name, tf, params.delay_s)
+        f = d.figures(tf, params.delay_s)
+        finite = lambda x: float(x) if np.isfinite(x) else None
+        rows.append(
+            {
+                "name": name,
+                "description": d.description,
+                "stable": f.stable,
+                "bandwidth_hz": finite(f.bandwidth_hz),
+                "bandwidth_3db_hz": finite(f.bandwidth_3db_hz),
+                "ms": finite(f.ms),
+                "delay_margin_s": finite(f.delay_margin_s),
+            }
+        )
+    return rows

@@ -1,0 +1,110 @@
+"""``hhc report``: the study report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hhc.cli.common import (
+    DESIGNS,
+    MachineOption,
+    PlantChoice,
+    _machine,
+    _progress,
+    console,
+)
+
+
+def report(
+    machine: MachineOption = None,
+    plant: Annotated[
+        PlantChoice,
+        typer.Option(
+            help="Plant of the limits analysis (Eq. 20, Eqs. 17-19, or the nonlinear model at h_set_m)."
+        ),
+    ] = PlantChoice.published,
+    scenario: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--scenario",
+            help="Scenario for the controller comparison (repeatable; default paper-blocks).",
+        ),
+    ] = None,
+    controllers: Annotated[
+        str, typer.Option("--controllers", help="Comma-separated designs to compare.")
+    ] = ",".join(DESIGNS),
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set", help="Override a key of the comparison scenarios: KEY=VALUE. Repeatable."
+        ),
+    ] = None,
+    budget: Annotated[
+        str,
+        typer.Option(
+            "--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed."
+        ),
+    ] = "0.05:0.95:0",
+    robust_runs: Annotated[
+        int,
+        typer.Option(
+            "--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip)."
+        ),
+    ] = 10,
+    no_speed: Annotated[
+        bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
+    ] = False,
+    sweep: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--sweep",
+            help="What-if sweep file or shipped sweep (repeatable; default delay-v1 and two-limits-v1).",
+        ),
+    ] = None,
+    workers: Annotated[
+        int, typer.Option("--workers", min=1, help="Worker processes for the sweeps.")
+    ] = 2,
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Directory for report.html, report.json, figures/ and sweeps/.",
+            file_okay=False,
+        ),
+    ] = Path("hhc-out/report"),
+) -> None:
+    """The study report: machine, limits, the paper's experiments, controllers, ground speed, what-ifs (one HTML file)."""
+    from hhc.report import DEFAULT_SWEEPS, ReportPlan, run_report, write_report
+    from hhc.scenarios import parse_override
+    from hhc.studies.ground_speed import parse_budget
+
+    names = tuple(n.strip() for n in controllers.split(",") if n.strip())
+    plan = ReportPlan(
+        params=_machine(machine),
+        plant=plant.value,
+        scenarios=tuple(scenario or ("paper-blocks",)),
+        controllers=names,
+        overrides=dict(parse_override(s) for s in (set_ or [])),
+        budget=parse_budget(budget),
+        robust_runs=robust_runs,
+        speed=not no_speed,
+        sweeps=tuple(sweep or DEFAULT_SWEEPS),
+        workers=workers,
+    )
+    with _progress(console.is_terminal) as progress:
+        task = progress.add_task("report", total=None)
+        result = run_report(
+            plan,
+            out,
+            progress=lambda what, done, of: progress.update(
+                task, description=f"report: {what}", completed=done, total=of
+            ),
+        )
+        progress.update(task, description="report: figures and HTML")
+        files = write_report(result, out)
+    console.print(result.binding.statement())
+    console.print(
+        f"report: {files.html} ({len(files.figures)} figures embedded; numbers in {files.json})"
+    )
