@@ -75,7 +75,7 @@ def _controller_names(names: str) -> list[str]:
     unknown = [n for n in wanted if n not in DESIGNS]
     if unknown:
         raise InputError(
-            f"--controllers = {names!r}: {', '.join(repr(n) for n in unknown)} unknown; "
+            f"--controllers {','.join(n or '(empty name)' for n in unknown)}: unknown; "
             f"expected comma-separated names from {', '.join(DESIGNS)}"
         )
     twice = sorted({n for n in wanted if wanted.count(n) > 1})
