@@ -142,6 +142,7 @@ def _worst_rms(design, extra=None, n=5):
     return result.worst_rms_error_m
 
 
+@pytest.mark.slow
 def test_lookahead_worst_case_is_three_times_better_than_pi_on_field_iso_c():
     # issue 5: over the 5 seeded perturbations `hhc compare --robust-runs 5` uses, the
     # look-ahead's worst RMS error is at most a third of PI's worst (observed 0.77 vs 2.85 cm)

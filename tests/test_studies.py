@@ -68,6 +68,7 @@ def test_robustness_study_reports_nominal_median_worst():
     assert rms["worst"] >= rms["median"] > 0 and rms["nominal"] > 0
 
 
+@pytest.mark.slow
 def test_lookahead_doubles_the_ground_speed_of_eq30_on_field_iso_c():
     """Issue 5: on field-iso-c at the default budget (|e| <= 5 cm over 95 % of the distance,
     no strike) the look-ahead's maximum ground speed is at least twice the PI of Eq. (30)'s

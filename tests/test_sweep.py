@@ -117,6 +117,7 @@ def test_resume_after_limit_and_partial_row_equals_fresh_run(tmp_path):
     assert len(csv_path.read_text().splitlines()) == 5  # header + 4 whole rows
 
 
+@pytest.mark.slow
 def test_sweep_killed_and_restarted_gives_the_same_table(tmp_path):
     n = 40
     (tmp_path / "rand.toml").write_text(RANDOM.format(n=n), encoding="utf-8")
@@ -159,6 +160,7 @@ def test_sweep_killed_and_restarted_gives_the_same_table(tmp_path):
     assert ((fresh["actuator.delay_s"] * 1000).round() / 1000 == fresh["actuator.delay_s"]).all()
 
 
+@pytest.mark.slow
 def test_local_and_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     plan = _plan(tmp_path, GRID)
