@@ -27,12 +27,18 @@ def check_number(
 ) -> None:
     """Refuse ``value`` unless it is a real number (not NaN; finite unless ``allow_inf``)
     above ``low`` (``strict``: > low, else >= low), with a one-line :class:`InputError`."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
-    ok = ok and (allow_inf or math.isfinite(value))
-    if ok and low is not None:
-        ok = value > low if strict else value >= low
-    if not ok:
+    if not _acceptable(value, low, strict, allow_inf):
         bound = f" {'>' if strict else '>='} {low:g}" if low is not None else ""
         raise InputError(
             f"{name} = {value!r}: expected a {'' if allow_inf else 'finite '}number{bound}"
         )
+
+
+def _acceptable(value: object, low: float | None, strict: bool, allow_inf: bool) -> bool:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or math.isnan(value):
+        return False
+    if not (allow_inf or math.isfinite(value)):
+        return False
+    if low is None:
+        return True
+    return value > low if strict else value >= low

@@ -58,7 +58,7 @@ class BindingLimit:
 
     @property
     def best_zero_damping(self) -> float:
-        return max(self.damped_zeros_hz, key=self.damped_zeros_hz.get)
+        return max(self.damped_zeros_hz, key=self.damped_zeros_hz.__getitem__)
 
     @property
     def zeros_gain(self) -> float:
@@ -72,7 +72,7 @@ class BindingLimit:
     def statement(self) -> str:
         """A few sentences for the report, every number from the fields."""
         z = self.best_zero_damping
-        nd_best = max(self.no_delay_damped_zeros_hz, key=self.no_delay_damped_zeros_hz.get)
+        nd_best = max(self.no_delay_damped_zeros_hz, key=self.no_delay_damped_zeros_hz.__getitem__)
         head = (
             "the transport delay"
             if self.binding == "delay"

@@ -239,6 +239,8 @@ def linearize(
     packed = mb.pack_params(params)
     m_tot = params.total_mass_kg
     i_tot = params.I_com_kg_m2 + params.I_h_kg_m2
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
     if actuator == "velocity":
         x0 = op.state
         u0 = op.input

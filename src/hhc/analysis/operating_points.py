@@ -10,6 +10,7 @@ sensitivity and delay margin of the PI of Eq. (30) with the machine's delay at e
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -98,7 +99,7 @@ def operating_point_study(
     """
     params = params or MachineParams()
     heights = np.linspace(0.1, 1.0, 10) if heights_m is None else np.atleast_1d(heights_m)
-    out = {k: [] for k in ("l_c", "poles", "zeros", "hf", "lf", "bw", "bw3", "ms", "dm")}
+    out: dict[str, list[Any]] = {k: [] for k in ("l_c", "poles", "zeros", "hf", "lf", "bw", "bw3", "ms", "dm")}
     act = velocity_command_path(params)
     for h in heights:
         lin = linearize(float(h), params, actuator="velocity")

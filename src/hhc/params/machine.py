@@ -21,13 +21,20 @@ def _field(
     unit: str,
     source: str,
     description: str,
-    **bounds: float,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
 ) -> Any:
     return Field(
         default,
         description=description,
         json_schema_extra={"unit": unit, "source": source},
-        **bounds,
+        gt=gt,
+        ge=ge,
+        lt=lt,
+        le=le,
     )
 
 
@@ -46,7 +53,7 @@ class MachineParams(BaseModel):
         frozen=True, extra="forbid", strict=True, allow_inf_nan=False, validate_default=True
     )
 
-    name: str = Field("paper combine", description="A label for reports.")
+    name: str = Field(default="paper combine", description="A label for reports.")
 
     # --- masses and inertias (Table I) -------------------------------------------------
     m_com_kg: float = _field(15000.0, "kg", "Table I", "combine body mass m_com", gt=0)
@@ -215,8 +222,8 @@ class MachineParams(BaseModel):
         """One row per numeric field: key, default, unit, source, description, bounds."""
         rows = []
         for key, info in cls.model_fields.items():
-            extra = info.json_schema_extra or {}
-            if "unit" not in extra:
+            extra = info.json_schema_extra
+            if not isinstance(extra, dict) or "unit" not in extra:
                 continue
             rows.append(
                 {
@@ -241,8 +248,8 @@ def expected_range(key: str) -> str:
     info = MachineParams.model_fields.get(key)
     if info is None:
         return "one of the known keys"
-    extra = info.json_schema_extra or {}
-    unit = extra.get("unit")
+    extra = info.json_schema_extra
+    unit = extra.get("unit") if isinstance(extra, dict) else None
     if unit is None:
         return "a string"
     parts = []

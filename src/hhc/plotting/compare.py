@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hhc.plotting.limits import save_figure
+from hhc.plotting.simulation import time_run
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.studies.compare import Comparison
@@ -27,13 +28,13 @@ def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
     """Target and header height (top) and height error (bottom) of every controller."""
     fig = fig or Figure(figsize=(10, 7))
     ax_h, ax_e = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
-    first = cmp.rows[0].run.result
+    first = time_run(cmp.rows[0].run)
     ax_h.plot(
         first.t_s, first.ground_m + first.h_ref_m, "k--", lw=1.0, label="target: ground + set point"
     )
     ax_h.plot(first.t_s, first.ground_m, color="0.5", lw=1.0, label="ground under the header tip")
     for i, row in enumerate(cmp.rows):
-        r = row.run.result
+        r = time_run(row.run)
         ax_h.plot(r.t_s, r.ground_m + r.h_m, color=f"C{i}", lw=1.1, label=row.name)
         ax_e.plot(
             r.t_s,
@@ -60,9 +61,9 @@ def plot_error_distribution(cmp: Comparison, fig: Figure | None = None) -> Figur
     """Histogram (probability density) of the height error per controller, in cm."""
     fig = fig or Figure(figsize=(8.5, 5))
     ax = fig.add_subplot()
-    errors = [100 * row.run.result.error_m for row in cmp.rows]
+    errors = [100 * time_run(row.run).error_m for row in cmp.rows]
     span = max(float(np.max(np.abs(e))) for e in errors) if errors else 1.0
-    bins = np.linspace(-span, span, 121)
+    bins = np.linspace(-span, span, 121).tolist()
     for i, (row, e) in enumerate(zip(cmp.rows, errors, strict=False)):
         ax.hist(e, bins=bins, density=True, histtype="step", lw=1.4, color=f"C{i}", label=row.name)
     band = 100 * cmp.budget.band_m

@@ -7,10 +7,24 @@ from typing import TYPE_CHECKING
 from matplotlib.figure import Figure
 
 if TYPE_CHECKING:  # pragma: no cover
-    from hhc.scenarios.runner import CaseResult, ScenarioResult
+    from hhc.scenarios.runner import CaseResult, ScenarioResult, SweepResult
     from hhc.sim.result import SimulationResult
 
 __all__ = ["plot_runs", "plot_time_cases", "plot_step", "plot_sweep", "scenario_figure"]
+
+
+def time_run(case: CaseResult) -> SimulationResult:
+    """The time run of ``case``; a ValueError naming the case if it has none (a sine sweep)."""
+    if case.result is None:
+        raise ValueError(f"case {case.name!r} has no time run to plot (it is a sine sweep)")
+    return case.result
+
+
+def sine_sweep(case: CaseResult) -> SweepResult:
+    """The sine sweep of ``case``; a ValueError naming the case if it has none (a time run)."""
+    if case.sweep is None:
+        raise ValueError(f"case {case.name!r} has no sine sweep to plot (it is a time run)")
+    return case.sweep
 
 
 def plot_runs(
@@ -58,14 +72,14 @@ def plot_runs(
 
 def plot_time_cases(cases: list[CaseResult], fig: Figure | None = None, title: str = "") -> Figure:
     """:func:`plot_runs` for the cases of a scenario."""
-    return plot_runs([(c.name, c.result) for c in cases], fig, title)
+    return plot_runs([(c.name, time_run(c)) for c in cases], fig, title)
 
 
 def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> Figure:
     """Fig. 7 style: reference, header height and the dead-zone band; valve current below."""
     fig = fig or Figure(figsize=(9, 6.5))
     ax_h, ax_i = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    r = case.result
+    r = time_run(case)
     dz = case.build.controller.dead_zone_m
     ax_h.plot(r.t_s, r.h_ref_m, "k--", lw=1.0, label="reference")
     if dz > 0:
@@ -97,7 +111,7 @@ def plot_sweep(case: CaseResult, fig: Figure | None = None, title: str = "") -> 
     """Fig. 9 style: closed-loop magnitude and phase against frequency in Hz."""
     fig = fig or Figure(figsize=(8.5, 7))
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    s = case.sweep
+    s = sine_sweep(case)
     ax_m.semilogx(
         s.curve_frequency_hz,
         s.curve_gain_db,

@@ -69,7 +69,7 @@ def _grid_curves(
     )
     for i, (value, g) in enumerate(groups):
         g = g.sort_values(x_key, kind="stable")
-        tag = "" if value is None else _value_tag(group_key, value).lstrip(", ")
+        tag = "" if group_key is None else _value_tag(group_key, value).lstrip(", ")
         ax_bw.plot(g[x_key], g["bandwidth_hz"], "o-", color=f"C{i}", label=tag or None)
         ax_bw.plot(g[x_key], g["bandwidth_3db_hz"], "^--", color=f"C{i}")
         ax_rms.plot(g[x_key], 100 * g["rms_error_m"], "o-", color=f"C{i}", label=tag or "RMS error")

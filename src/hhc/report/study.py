@@ -133,9 +133,9 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
             )
     sweeps = []
     for name in plan.sweeps:
-        spec, source = load_sweep(name)
-        spec = spec.model_copy(update={"fixed": {**machine, **spec.fixed}})
-        sweeps.append(plan_sweep(spec, source))
+        sweep_spec, sweep_source = load_sweep(name)
+        sweep_spec = sweep_spec.model_copy(update={"fixed": {**machine, **sweep_spec.fixed}})
+        sweeps.append(plan_sweep(sweep_spec, sweep_source))
     steps = 2 + len(experiments) + len(compared) * len(plan.controllers) + len(sweeps)
     done = 0
 
@@ -155,6 +155,10 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
         tick(spec.name)
     comparisons = []
     for spec, source in compared:
+
+        def compared_tick(name: str, i: int, n: int, s: str = spec.name) -> None:
+            tick(f"{s}: {name}")
+
         comparisons.append(
             compare_controllers(
                 spec,
@@ -165,7 +169,7 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
                 None,
                 plan.robust_runs,
                 speed=plan.speed,
-                progress=lambda name, i, n, s=spec.name: tick(f"{s}: {name}"),
+                progress=compared_tick,
             )
         )
     runs = []

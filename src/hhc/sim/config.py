@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -100,7 +100,7 @@ class ControllerConfig:
     The gains, derivative filter, anti-windup and tracking time are ignored by kind "lti".
     """
 
-    kind: Literal["p", "pi", "pid"] = "pi"
+    kind: Literal["p", "pi", "pid", "lti"] = "pi"
     kp_m_s_per_m: float = 0.1482
     ki_m_s_per_m_s: float = 0.018
     kd_m_s_per_m_per_s: float = 0.0
@@ -390,14 +390,14 @@ class ActuatorConfig:
     @classmethod
     def from_machine(cls, params: MachineParams, **overrides: object) -> ActuatorConfig:
         """k_hydr, T, valve bandwidth and damping from a :class:`MachineParams`."""
-        base = dict(
+        base: dict[str, Any] = dict(
             k_hydr_m_s_A=params.k_hydr_m_s_A,
             delay_s=params.delay_s,
             valve_bandwidth_hz=params.valve_bandwidth_hz,
             valve_damping=params.valve_damping,
         )
         base.update(overrides)
-        return cls(**base)  # type: ignore[arg-type]
+        return cls(**base)
 
     @property
     def valve_omega_rad_s(self) -> float:

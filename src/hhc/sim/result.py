@@ -10,6 +10,7 @@ truncated at the divergence and flagged; it never carries NaN columns.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ class RunMetrics:
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> RunMetrics:
-        d = dict(zip(kernel.METRIC_NAMES, (float(v) for v in values), strict=False))
+        d: dict[str, Any] = dict(zip(kernel.METRIC_NAMES, (float(v) for v in values), strict=False))
         d["ground_strikes"] = int(d["ground_strikes"])
         d["valve_reversals"] = int(d["valve_reversals"])
         return cls(**d)

@@ -90,6 +90,8 @@ class SweepSpec(_Spec):
         if p.values is not None:
             values = list(p.values)
         else:
+            # the validator admits a parameter without values only with all three
+            assert p.start is not None and p.stop is not None and p.count is not None
             # 12 significant digits: 0.3 rather than linspace's 0.30000000000000004
             values = [float(f"{v:.12g}") for v in np.linspace(p.start, p.stop, p.count)]
         return [_rounded(v, p.resolution) for v in values]
@@ -101,6 +103,7 @@ class SweepSpec(_Spec):
             return [
                 dict(zip(self.paths, combo, strict=False)) for combo in itertools.product(*axes)
             ]
+        assert self.n_samples is not None  # the validator requires it in random mode
         rng = np.random.default_rng(self.seed)
         low = np.array([p.low for p in self.parameters])
         high = np.array([p.high for p in self.parameters])
