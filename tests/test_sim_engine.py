@@ -322,7 +322,6 @@ def test_to_control_accepts_labels_with_dots():
         assert complex(sys(1j * w)) == pytest.approx(complex(published_plant()(1j * w)), rel=1e-9)
 
 
-@pytest.mark.slow
 def test_benchmark_script_runs_a_tiny_version():
     """benchmarks/bench_simulate.py is a script; its cases run on 0.5 s and agree with their references."""
     import importlib.util
