@@ -69,6 +69,6 @@ def test_compare_bad_input(capsys, tmp_path):
 
 
 def test_the_cli_default_controllers_are_the_designs():
-    from hhc.cli.app import DESIGNS
+    from hhc.cli.common import DESIGNS
 
     assert DESIGNS == DESIGN_NAMES
