@@ -28,6 +28,7 @@ of any machine; :func:`table_ii_comparison` sets the model's equilibrium next to
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -74,7 +75,7 @@ class Residual:
         """Whether the error is within the tolerance."""
         return abs(self.error) <= self.tolerance
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """Fields plus ``ok``."""
         return {**asdict(self), "ok": self.ok}
 
@@ -179,7 +180,7 @@ class CalibrationResult:
     cost: float
     success: bool
 
-    def to_rows(self) -> list[dict[str, object]]:
+    def to_rows(self) -> list[dict[str, Any]]:
         """The residual rows as dicts."""
         return [r.to_dict() for r in self.residuals]
 
@@ -250,7 +251,7 @@ def calibrate(
 
 def table_ii_comparison(
     params: MachineParams | None = None, height_m: float | None = None
-) -> list[dict[str, object]]:
+) -> list[dict[str, Any]]:
     """Table II next to the model's equilibrium at ``height_m`` (default ``h_set_m``).
 
     Table II is not self-consistent (seed notes), so this reports rather than fits: one row

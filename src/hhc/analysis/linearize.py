@@ -12,7 +12,7 @@ from the actuator input to the header height with its poles, zeros and high-freq
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -123,7 +123,7 @@ class Linearization:
         """Order of a minimal realization of the SISO plant."""
         return minimal_order(self.plant)
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """Non-trivial poles and zeros (``wn_hz``, ``zeta``; one row per pair, as ``hhc
         limits`` gives them), gains and the operating point, JSON-ready."""
         lf = self.lf_gain

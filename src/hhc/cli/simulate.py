@@ -49,7 +49,9 @@ def simulate(
     overrides = dict(parse_override(s) for s in (set_ or []))
     spec, source = load_scenario(scenario, overrides)
     total_steps = sum(
-        s.duration_s / s.dt_s if s.experiment == "time" else len(s.sweep.frequencies_hz) * 3e4
+        s.duration_s / s.dt_s
+        if s.experiment == "time" or s.sweep is None
+        else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
     )
     show = not json_out and console.is_terminal and total_steps > 5e6
@@ -65,9 +67,9 @@ def simulate(
         out.mkdir(parents=True, exist_ok=True)
         files = []
         for case in result.cases:
-            df = (
-                case.result.to_dataframe() if case.result is not None else case.sweep.to_dataframe()
-            )
+            series = case.result if case.result is not None else case.sweep
+            assert series is not None  # a case holds its time run or its sine sweep
+            df = series.to_dataframe()
             path = out / f"{case.name}.csv"
             df.to_csv(path, index=False)
             df.to_parquet(out / f"{case.name}.parquet", index=False)

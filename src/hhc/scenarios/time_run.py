@@ -82,13 +82,11 @@ def run_time(case: Case) -> SimulationResult:
     (False, 0.74)
     """
     loop = prepare(case.sim_plant, case.controller, case.actuator, case.sensor, case.step)
-    ff = feedforward_series(case)
-    extra = {} if ff is None else {"feedforward_m_s": ff}
     return loop.run(
         reference_signal(case.spec.reference),
         case.terrain,
         case.travel,
         seed=case.seed,
         band_m=case.band_m,
-        **extra,
+        feedforward_m_s=feedforward_series(case),
     )

@@ -137,7 +137,8 @@ class Loop:
     def default_reference_m(self) -> float:
         """Reference used when none is given: 0 (deviation form) for a linear plant, the
         set point for a nonlinear one, m."""
-        return self.plant.set_point_m if self.nonlinear else 0.0
+        plant = self.plant
+        return plant.set_point_m if isinstance(plant, NonlinearPlant) else 0.0
 
     def _initial_height(self, initial_height_m: float | None) -> None:
         if self.nonlinear and initial_height_m is not None:
@@ -204,7 +205,7 @@ class Loop:
         n = self.n_sensor_samples
         std_h = self.sensor.noise_std_m
         std_w = self.sensor.velocity_noise_std_m_s if self.measures_velocity else 0.0
-        rng = np.random.default_rng(seed) if (std_h > 0.0 or std_w > 0.0) else None
+        rng = np.random.default_rng(seed)  # no draw is made from it for a noise-free sensor
         height = std_h * rng.standard_normal(n) if std_h > 0.0 else np.zeros(n)
         if not self.measures_velocity:
             return height, None
@@ -381,7 +382,7 @@ class Loop:
                 noise[i - lo], noise_w_i = self._noise(seeds[i])
                 if noise_w is not None:
                     noise_w[i - lo] = noise_w_i
-                if ff is not None:
+                if ff is not None and feedforwards is not None:
                     f = feedforwards[i]
                     ff[i - lo] = 0.0 if f is None else self.feedforward_series(f)
                 if self.nonlinear:

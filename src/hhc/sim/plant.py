@@ -385,7 +385,9 @@ def pack_nonlinear(
     """
     p = plant.params
     valve = valve_omega_rad_s is not None
-    if valve and not (np.isfinite(valve_omega_rad_s) and valve_omega_rad_s > 0):
+    if valve_omega_rad_s is not None and not (
+        np.isfinite(valve_omega_rad_s) and valve_omega_rad_s > 0
+    ):
         raise InputError(
             f"valve_omega_rad_s = {valve_omega_rad_s!r}: expected a finite number > 0 rad/s"
         )
@@ -393,7 +395,7 @@ def pack_nonlinear(
         raise InputError(f"valve_damping = {valve_damping!r}: expected a finite number > 0")
     head = [
         1.0 if valve else 0.0,
-        float(valve_omega_rad_s) if valve else 0.0,
+        0.0 if valve_omega_rad_s is None else float(valve_omega_rad_s),
         float(valve_damping),
         p.a_m,
         p.b_m,

@@ -86,8 +86,8 @@ def fingerprint(
         "scenario": _sha256(_canonical(scenario_dump)),
     }
     files = dict(extra_files or {})
-    for path in sorted(set(_csv_terrain_paths(scenario_dump))):
-        files.setdefault(f"terrain file {path}", Path(path))
+    for csv_path in sorted(set(_csv_terrain_paths(scenario_dump))):
+        files.setdefault(f"terrain file {csv_path}", Path(csv_path))
     for label, path in sorted(files.items()):
         try:
             parts[label] = _sha256(Path(path).read_bytes())
