@@ -28,6 +28,7 @@ from hhc.analysis.modes import Mode, transmission_modes
 from hhc.analysis.root_locus import RootLocus, root_locus
 from hhc.analysis.stability import stability
 from hhc.controllers.pid import PI_EQ30, PI_EQ31, PID
+from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import ActuatorKind, velocity_command_path
 from hhc.models.linearized import linearized_plant
@@ -46,8 +47,8 @@ __all__ = [
     "limits_study",
 ]
 
-PlantKind = Literal["published", "linearized", "nonlinear"]
-PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear")
+PlantKind = Literal["published", "linearized", "nonlinear", "identified"]
+PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear", "identified")
 
 
 def plant_tf(
@@ -60,6 +61,21 @@ def plant_tf(
     Eqs. (1)-(16) linearized at the machine's set point ``h_set_m``.
     """
     params = params or MachineParams()
+    if kind == "identified" or (kind == "published" and params.identified is not None):
+        # a machine identified from its test logs: its measured plant takes Eq. (20)'s place
+        from hhc.models.identified import identified_plant
+
+        if params.identified is None:
+            raise InputError(
+                f"plant = 'identified' with machine {params.name!r}: expected a machine file "
+                "with an [identified] section (written by `hhc identify`)"
+            )
+        return identified_plant(params.identified)
+    if params.identified is not None:
+        raise InputError(
+            f"plant = {kind!r} with the identified machine {params.name!r}: its physical "
+            "parameters are not known; expected --plant published or identified"
+        )
     if kind == "published":
         return published_plant()
     if kind in ("linearized", "nonlinear"):
@@ -228,6 +244,7 @@ class LimitsStudy:
     hf_gain: float
     root_locus: RootLocus
     cases: list[LoopReport]
+    uncertainty: dict[str, Any] | None = None
 
     def case(self, prefix: str) -> LoopReport:
         """The first case whose name starts with ``prefix``."""
@@ -244,6 +261,10 @@ class LimitsStudy:
             "zeros": [m.to_dict() for m in self.zeros],
             "cases": [c.to_dict() for c in self.cases],
             "definitions": DEFINITIONS,
+            "identified": None
+            if self.machine.identified is None
+            else identified_summary(self.machine),
+            "uncertainty": self.uncertainty,
         }
 
     def table_rows(self) -> list[tuple[str, str, str, str]]:
@@ -373,6 +394,14 @@ def limits_study(
         )
         for case in paper_cases(params)
     ]
+    uncertainty = None
+    if params.identified is not None and plant_kind in ("published", "identified"):
+        plant_kind = "identified"
+        uncertainty = {
+            case.name: loop_spread(params, case.controller, case.delay_s, actuator_kind)
+            for case in paper_cases(params)
+            if case.delay_s > 0 and case.controller is PI_EQ30
+        }
     return LimitsStudy(
         machine=params,
         plant_kind=plant_kind,
@@ -383,4 +412,79 @@ def limits_study(
         hf_gain=float(num[0] / den[0]),
         root_locus=root_locus(plant, paper.FIG10_KP),
         cases=cases,
+        uncertainty=uncertainty,
     )
+
+
+def identified_summary(params: MachineParams) -> dict[str, Any]:
+    """Where an identified machine came from and how well it is known."""
+    ident = params.identified
+    assert ident is not None
+    return {
+        "pulse_log": ident.pulse_log,
+        "closed_loop_log": ident.closed_loop_log,
+        "fit_nrmse": ident.fit_nrmse,
+        "pulse_nrmse": ident.pulse_nrmse,
+        "delay_s_interval": ident.delay_s_interval,
+        "k_hydr_interval": ident.k_hydr_interval,
+        "hf_gain_interval": ident.hf_gain_interval,
+        "poles": [m.model_dump() for m in ident.poles],
+        "zeros": [m.model_dump() for m in ident.zeros],
+        "warnings": list(ident.warnings),
+    }
+
+
+def loop_spread(
+    params: MachineParams,
+    controller: PID,
+    delay_s: float,
+    actuator_kind: ActuatorKind = "delay",
+    n: int = 60,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Bandwidth and Ms of ``controller`` on the identified plant as 95 % intervals: the
+    plant parameters drawn from their covariance (``[identified].covariance``, seeded), the
+    delay from its interval; a draw with an unstable loop counts as unstable."""
+    from hhc.analysis.frequency import bandwidth_hz, peak_sensitivity
+    from hhc.models.identified import plant_from_vector
+
+    ident = params.identified
+    assert ident is not None
+    mean = np.array(ident.parameter_vector())
+    rng = np.random.default_rng(seed)
+    if ident.covariance:
+        cov = np.array(ident.covariance)
+        draws = rng.multivariate_normal(mean, cov, size=n, check_valid="ignore", method="eigh")
+    else:
+        draws = np.repeat(mean[None, :], n, axis=0)
+    lo, hi = ident.delay_s_interval
+    sd = max(hi - lo, 0.0) / (2 * 1.959964)
+    delays = np.maximum(delay_s + sd * rng.standard_normal(n), 0.0)
+    bws, mss, unstable = [], [], 0
+    for theta, d in zip(draws, delays, strict=True):
+        theta = np.asarray(theta).copy()
+        theta[1::2] = np.maximum(theta[1::2], 1e-3)  # frequencies stay positive
+        theta[[2, 4]] = np.maximum(theta[[2, 4]], 1e-3)  # pole damping: the fit's lower bound
+        loop = (
+            velocity_command_path(params, actuator_kind, delay_s=float(d))
+            * controller.tf()
+            * control.tf(plant_from_vector(theta))
+        )
+        if not stability(loop).stable:
+            unstable += 1
+            continue
+        bws.append(bandwidth_hz(loop, "S=0dB"))
+        mss.append(peak_sensitivity(loop)[0])
+
+    def iv(x: list[float]) -> list[float] | None:
+        x = [v for v in x if math.isfinite(v)]
+        return [float(np.percentile(x, 2.5)), float(np.percentile(x, 97.5))] if x else None
+
+    return {
+        "draws": n,
+        "seed": seed,
+        "unstable_share": unstable / n,
+        "bandwidth_hz_interval": iv(bws),
+        "ms_interval": iv(mss),
+        "method": "plant parameters drawn from the identification's covariance, delay from its interval",
+    }

@@ -766,9 +766,11 @@ def report(
 
 
 def _register_commands() -> None:
+    from hhc.cli.identify import register as register_identify
     from hhc.cli.sweep import register
 
     register(app)
+    register_identify(app)
 
 
 _register_commands()

@@ -13,6 +13,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hhc.params.identified import IdentifiedPlant
+
 __all__ = ["MachineParams", "PAPER_COMBINE", "field_info"]
 
 
@@ -159,6 +161,13 @@ class MachineParams(BaseModel):
         le=10,
     )
     g_m_s2: float = _field(9.81, "m/s^2", "standard gravity", "gravitational acceleration", gt=0)
+
+    # --- a plant given by test data (``hhc identify``) ---------------------------------
+    identified: IdentifiedPlant | None = Field(
+        None,
+        description="the plant, valve and delay identified from test logs (hhc identify); "
+        "when present it is the machine's plant in place of Eq. (20)",
+    )
 
     @model_validator(mode="after")
     def _check_geometry(self) -> MachineParams:
