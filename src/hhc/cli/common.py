@@ -23,6 +23,7 @@ class PlantChoice(str, Enum):
     published = "published"
     linearized = "linearized"
     nonlinear = "nonlinear"
+    identified = "identified"
 
 
 class InputChoice(str, Enum):
