@@ -150,6 +150,27 @@ register_plant_kind(
 register_plant_kind(PlantKind("testbed", "test bed (Fig. 5)", _testbed, uses=frozenset()))
 
 
+def _identified(machine: MachineParams, height_m: float, options: Mapping[str, Any]):
+    from hhc.models.identified import identified_plant
+
+    if machine.identified is None:
+        raise InputError(
+            f"plant = 'identified' with machine {machine.name!r}: expected a machine file with "
+            "an [identified] section (written by `hhc identify`)"
+        )
+    return identified_plant(machine.identified)
+
+
+register_plant_kind(
+    PlantKind(
+        "identified",
+        "identified from test logs (hhc identify)",
+        _identified,
+        uses=frozenset(),
+    )
+)
+
+
 def changed_keys(machine: MachineParams) -> tuple[str, ...]:
     """The mechanical keys of ``machine`` that differ from the paper combine's.
 
@@ -165,6 +186,7 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
         for key in type(machine).model_fields
         if key not in ACTUATOR_KEYS
         and key not in _LABEL_KEYS
+        and key != "identified"
         and getattr(machine, key) != getattr(default, key)
     )
 
@@ -172,6 +194,8 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
 def resolve_kind(kind: str, machine: MachineParams) -> str:
     """``auto`` -> ``published`` for the paper combine's mechanics, else ``nonlinear``."""
     if kind == "auto":
+        if machine.identified is not None:
+            return "identified"  # a machine identified from its logs (hhc identify)
         return "nonlinear" if changed_keys(machine) else "published"
     if kind not in PLANT_KINDS:
         raise InputError(f"plant = {kind!r}: expected one of {', '.join(['auto', *PLANT_KINDS])}")
