@@ -17,6 +17,7 @@ The limits are stated here, once, and the README quotes them:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from hhc.errors import InputError
 
@@ -33,14 +34,15 @@ __all__ = [
     "check_sweep_size",
     "estimate_sweep_seconds",
     "human_seconds",
+    "check_scenario_size",
 ]
 
-#: Bytes a run allocates per integration step: the 11 recorded channels, the ground inputs,
-#: the noise and the result's series, as float64 (an upper estimate).
-BYTES_PER_STEP = 8 * 40
-#: Integration steps of one run: 2e8 steps are about 64 GB of series, past any workstation;
-#: the limit is 5e7 (16 GB at most, 14 h at 1 ms), far past any field run.
-MAX_STEPS = 50_000_000
+#: Bytes a run holds per integration step: its recorded channels, ground inputs, noise and
+#: the result's series (measured: 3 block-test cases of 1e7 steps each peak at 4.0 GB,
+#: about 125 bytes per step and case kept, more while a run is built).
+BYTES_PER_STEP = 200
+#: Integration steps of one run: 2e7 (5.6 h at 1 ms, about 4 GB), far past any field run.
+MAX_STEPS = 20_000_000
 #: Samples of one terrain profile (8 bytes each, several copies while it is built): 1e8.
 MAX_TERRAIN_SAMPLES = 100_000_000
 #: Sweep points above which ``hhc sweep`` shows the size and the time and wants ``--yes``.
@@ -116,3 +118,21 @@ def check_sweep_size(
             f"{label}: {size}; more than {CONFIRM_SWEEP_POINTS:,} points needs confirmation: "
             "pass --yes to run it"
         )
+
+
+def check_scenario_size(scenario: Any, source: str) -> None:
+    """Refuse a validated scenario whose run or terrain is past the limits, before anything
+    is allocated: the steps of a time run, of each sine-sweep frequency and the samples of a
+    generated ISO 8608 profile."""
+    if scenario.experiment == "time":
+        check_steps(f"{source}: key 'duration_s'", scenario.duration_s, scenario.dt_s)
+    elif scenario.sweep is not None:
+        sw = scenario.sweep
+        for f in sw.frequencies_hz:
+            duration = max(sw.settle_cycles / f, sw.settle_min_s) + sw.measure_cycles / f
+            check_steps(
+                f"{source}: key 'sweep.frequencies_hz' ({f:g} Hz): a run", duration, scenario.dt_s
+            )
+    terrain = scenario.terrain
+    if getattr(terrain, "kind", None) == "iso8608":
+        check_terrain_samples(f"{source}: key 'terrain.length_m'", terrain.length_m, terrain.dx_m)

@@ -11,6 +11,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from hhc.errors import InputError
+from hhc.io import read_text
 from hhc.params.machine import MachineParams, expected_range
 
 __all__ = ["load_machine", "machine_from_mapping", "replace", "format_validation_error"]
@@ -33,7 +34,7 @@ def format_validation_error(
     if first["type"] == "extra_forbidden":
         return f"{source}: unknown key '{key}' (value {_show(first['input'])}); expected one of the known keys (see `hhc machine`)"
     if not first["loc"]:  # a check across fields (model validator)
-        return f"{source}: {first['msg']}"
+        return f"{source}: {first['msg'].removeprefix('Value error, ')}"
     top = str(first["loc"][0])
     return f"{source}: key '{key}' = {_show(first['input'])}: expected {expected(top)} ({first['msg'].lower()})"
 
@@ -59,10 +60,7 @@ def load_machine(path: str | Path) -> MachineParams:
     """Read a TOML machine file: any subset of the keys of :class:`MachineParams`."""
     path = Path(path)
     source = f"machine file '{path}'"
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise InputError(f"{source}: cannot be read ({err.strerror})") from None
+    text = read_text(path, source)  # UTF-8 (BOM accepted) or one line naming the byte
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -69,8 +69,9 @@ class MachineParams(BaseModel):
     h0_m: float = _field(1.2, "m", "Table I", "original height of the pivot A", gt=0)
 
     # --- tires (Table I; b_f, b_r are printed as "spring constant" but are dampers) ----
-    k_f_N_m: float = _field(1303720.0, "N/m", "Table I", "front tire stiffness k_f", ge=0)
-    k_r_N_m: float = _field(1673600.0, "N/m", "Table I", "rear tire stiffness k_r", ge=0)
+    # a tire without stiffness carries no load: the body would fall through the ground
+    k_f_N_m: float = _field(1303720.0, "N/m", "Table I", "front tire stiffness k_f", gt=0)
+    k_r_N_m: float = _field(1673600.0, "N/m", "Table I", "rear tire stiffness k_r", gt=0)
     b_f_N_s_m: float = _field(
         22400.0, "N s/m", "Table I (printed as kg/s)", "front tire damping b_f", ge=0
     )
@@ -181,12 +182,27 @@ class MachineParams(BaseModel):
         lo, hi = abs(self.l_ins_m - self.l_f_m), self.l_ins_m + self.l_f_m
         if not lo < self.l_c_min_m < self.l_c_max_m < hi:
             raise ValueError(
-                f"need |l_ins - l_f| = {lo:.6g} < l_c_min_m < l_c_max_m < l_ins + l_f = "
-                f"{hi:.6g} m (the cylinder triangle must close over the stroke)"
+                f"need |l_ins - l_f| = {lo:.6g} < l_c_min_m = {self.l_c_min_m:.6g} < "
+                f"l_c_max_m = {self.l_c_max_m:.6g} < l_ins + l_f = {hi:.6g} m (the cylinder "
+                "triangle must close over the stroke); set the stroke limits inside that range"
             )
-        if self.I_h_kg_m2 <= self.m_h_kg * self.l_cgh_m**2:
+        parallel = self.m_h_kg * self.l_cgh_m**2
+        if self.I_h_kg_m2 <= parallel:
+            # scaling the inertia with the mass keeps the header's radius of gyration
+            fields = type(self).model_fields
+            i_ref, m_ref = fields["I_h_kg_m2"].default, fields["m_h_kg"].default
+            scaled = i_ref * self.m_h_kg / m_ref
+            hint = (
+                f": the paper's header has I_h_kg_m2 = {i_ref:.6g} at m_h_kg = {m_ref:.6g}, "
+                f"so I_h_kg_m2 = {scaled:.6g} at this mass"
+                if scaled > parallel
+                else ""
+            )
             raise ValueError(
-                "I_h_kg_m2 (about A) must exceed m_h_kg * l_cgh_m^2 (its parallel-axis part)"
+                f"I_h_kg_m2 = {self.I_h_kg_m2:.6g} must exceed m_h_kg * l_cgh_m^2 = "
+                f"{self.m_h_kg:.6g} * {self.l_cgh_m:.6g}^2 = {parallel:.6g} kg m^2 (the inertia "
+                "about the pivot A includes its parallel-axis part); scale I_h_kg_m2 with the "
+                f"mass{hint}"
             )
         return self
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from hhc.errors import InputError
+from hhc.io import read_text
 from hhc.scenarios.case import Case, build_case, build_cases, scenario_case
 from hhc.scenarios.runner import CaseResult, ScenarioResult, run_case, run_scenario
 from hhc.scenarios.schema import Scenario, apply_overrides, parse_override, parse_scenario
@@ -64,10 +65,8 @@ def _read(name_or_path: str) -> tuple[str, str]:
         return entry.read_text(encoding="utf-8"), f"scenario '{name_or_path}'"
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
-        try:
-            return path.read_text(encoding="utf-8"), f"scenario file '{path}'"
-        except OSError as err:
-            raise InputError(f"scenario file '{path}': cannot be read ({err.strerror})") from None
+        label = f"scenario file '{path}'"
+        return read_text(path, label), label  # UTF-8 (BOM accepted) or one line
     names = ", ".join(sorted(shipped))
     raise InputError(
         f"scenario {name_or_path!r}: not a shipped scenario ({names}) nor a .toml file"

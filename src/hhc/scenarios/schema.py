@@ -30,7 +30,7 @@ __all__ = [
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -352,9 +352,13 @@ _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
     try:
-        return Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data)
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
+    from hhc.resources import check_scenario_size
+
+    check_scenario_size(scenario, source)  # steps and samples, before anything is allocated
+    return scenario
 
 
 def parse_override(text: str) -> tuple[str, Any]:

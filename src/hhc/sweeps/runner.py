@@ -34,6 +34,7 @@ from typing import Any
 import pandas as pd
 
 from hhc.errors import InputError
+from hhc.io import decode_text
 from hhc.params.io import machine_from_mapping
 from hhc.scenarios import load_scenario
 from hhc.scenarios.case import Case, build_case
@@ -236,7 +237,7 @@ def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
     if len(whole) != len(raw):  # a kill during the last write: drop the partial row
         with open(csv_path, "r+b") as fh:
             fh.truncate(len(whole))
-    lines = whole.decode("utf-8").splitlines()
+    lines = decode_text(whole, f"{plan.source}: sweep table {csv_path}").splitlines()
     header = _line(plan.columns).rstrip("\n")
     if not lines:
         return set()

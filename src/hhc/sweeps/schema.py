@@ -32,13 +32,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hhc.errors import InputError
+from hhc.io import read_text
 from hhc.scenarios.schema import DesignName, validation_message
 
 __all__ = ["ParameterSpec", "SweepSpec", "parse_sweep", "load_sweep", "shipped_sweeps"]
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class ParameterSpec(_Spec):
@@ -236,13 +237,12 @@ def load_sweep(name_or_path: str | Path) -> tuple[SweepSpec, str]:
     else:
         path = Path(name_or_path)
         source = f"sweep file '{path}'"
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
+        if not path.exists():
             raise InputError(
-                f"{source}: cannot be read ({err.strerror}); expected a TOML file "
+                f"{source}: no such file; expected a TOML file "
                 f"or a shipped sweep ({', '.join(sorted(shipped))})"
-            ) from None
+            )
+        text = read_text(path, source)  # UTF-8 (BOM accepted) or one line
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -9,18 +9,22 @@ increase. Bad input raises :class:`hhc.errors.InputError` with a one-line messag
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 import os
-from pathlib import Path
 
 import numpy as np
 
 from hhc.errors import InputError
+from hhc.io import csv_rows, read_text
+from hhc.resources import check_terrain_samples
 from hhc.terrain.profiles import SampledTerrain
 
 __all__ = ["read_terrain_csv", "LENGTH_UNITS_M"]
+
+#: Largest elevation a profile may hold, m (above Everest: a survey in any datum fits; 1e300
+#: is a broken file, and would overflow the run).
+MAX_ELEVATION_M = 10_000.0
 
 #: Length units accepted in headers and arguments, in metres.
 LENGTH_UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048, "in": 0.0254}
@@ -75,30 +79,24 @@ def read_terrain_csv(
     """
     if isinstance(source, (str, os.PathLike)):
         label = f"terrain CSV {os.fspath(source)!r}"
-        try:
-            text = Path(source).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(
-                f"{label}: cannot be read ({exc.strerror}); expected a readable CSV file"
-            ) from exc
+        text = read_text(source, label)  # UTF-8 (BOM accepted) or one line naming the byte
     else:
         label = "terrain CSV"
         text = source.read()
-    rows = [
-        r
-        for r in csv.reader(line for line in text.splitlines() if not line.lstrip().startswith("#"))
-        if r
-    ]
+        if text.startswith("\ufeff"):
+            text = text[1:]
+    rows = list(csv_rows(text))  # (line number in the file, cells)
     if not rows:
         raise InputError(f"{label}: empty; expected a header row and at least two data rows")
-    header, data = rows[0], rows[1:]
+    (_, header), data = rows[0], rows[1:]
     i_d, scale_d = _column(header, "distance", distance_unit, label)
     i_z, scale_z = _column(header, "elevation", elevation_unit, label)
     if len(data) < 2:
         raise InputError(f"{label}: {len(data)} data rows; expected at least 2")
+    check_terrain_samples(f"{label}: rows", float(len(data)), 1.0)
     d = np.empty(len(data))
     z = np.empty(len(data))
-    for row_no, row in enumerate(data, start=2):
+    for k, (line, row) in enumerate(data):
         for col, field, target in ((i_d, "distance", d), (i_z, "elevation", z)):
             cell = row[col].strip() if col < len(row) else ""
             try:
@@ -107,12 +105,17 @@ def read_terrain_csv(
                 value = math.nan
             if not math.isfinite(value):
                 raise InputError(
-                    f"{label} line {row_no}: {field} = {cell!r}; expected a finite number"
+                    f"{label} line {line}: {field} = {cell!r}; expected a finite number"
                 )
-            target[row_no - 2] = value
-        if row_no > 2 and d[row_no - 2] <= d[row_no - 3]:
+            target[k] = value
+        if k > 0 and d[k] <= d[k - 1]:
             raise InputError(
-                f"{label} line {row_no}: distance = {row[i_d].strip()!r} after {d[row_no - 3]:g}; "
+                f"{label} line {line}: distance = {row[i_d].strip()!r} after {d[k - 1]:g}; "
                 "expected strictly increasing distance"
+            )
+        if abs(z[k] * scale_z) > MAX_ELEVATION_M:
+            raise InputError(
+                f"{label} line {line}: elevation = {row[i_z].strip()!r} is "
+                f"{z[k] * scale_z:.3g} m; expected a height within +-{MAX_ELEVATION_M:g} m"
             )
     return SampledTerrain(d * scale_d, z * scale_z, name=label)
