@@ -176,19 +176,43 @@ def test_cli_identify_then_limits_and_report_keys(case, capsys):
     assert lim["identified"]["pulse_log"].endswith("pulse.csv")
 
 
-def test_identified_machine_simulates(case, tmp_path):
-    """The machine file drives a scenario: its identified plant is the simulated plant."""
-    from hhc.params import load_machine
-    from hhc.scenarios import load_scenario, run_scenario
-
-    _, result, _, _ = case
-    path = result.write_machine_file(tmp_path)
-    params = load_machine(path)
-    assert params.identified is not None
-    overrides = {"machine": json.loads(json.dumps(params.model_dump()))}
-    spec, source = load_scenario("paper-step", {})
-    res = run_scenario(spec, source, overrides={"machine": overrides["machine"]}) if False else None
-    assert res is None or res.cases
+def test_identified_machine_simulates_and_compares(case, capsys):
+    """simulate and compare take the machine file: the identified plant is the simulated one."""
+    _, _, _, tmp = case
+    machine_file = tmp / "id" / "machine.toml"
+    code, stdout, stderr = run(
+        capsys,
+        "simulate",
+        "paper-blocks",
+        "--machine",
+        str(machine_file),
+        "--set",
+        "duration_s=12.0",
+        "--json",
+    )
+    assert code == 0, stderr
+    cases = json.loads(stdout)["cases"]
+    assert cases and all(not c["diverged"] for c in cases)
+    code, stdout, stderr = run(
+        capsys,
+        "compare",
+        "paper-blocks",
+        "--machine",
+        str(machine_file),
+        "--controllers",
+        "pi-eq30",
+        "--robust-runs",
+        "0",
+        "--no-speed",
+        "--set",
+        "duration_s=12.0",
+        "--out",
+        str(tmp / "cmp"),
+        "--json",
+    )
+    assert code == 0, stderr
+    (row,) = json.loads(stdout)
+    assert row["name"] == "pi-eq30" and row["bandwidth_hz"] > 0
 
 
 # --- test programs ----------------------------------------------------------------------
@@ -317,28 +341,167 @@ def test_short_closed_loop_log_and_missing_excitation(tmp_path, capsys):
 
 
 def test_gap_and_mapped_columns(tmp_path):
-    """A log with a gap and other column names in mm and ms (mapped with --columns)."""
+    """A log with a gap and other column names in mm and ms, mapped with --columns: the gap
+    is found and left out, the periods with it are skipped, and the plant is still found."""
     from hhc.identify.logs import parse_columns
 
-    logger = Logger(seed=7, gap=(150.0, 1.3))
-    design = MultisineDesign(k_hydr=0.041, periods=12)
+    design = MultisineDesign(k_hydr=0.041)
     p = tmp_path / "pulse.csv"
     simulate_pulse_log(MACHINE_A, logger=Logger(seed=7)).to_csv(p, index=False)
-    df = simulate_closed_loop_log(MACHINE_A, design, logger)
+    df = simulate_closed_loop_log(MACHINE_A, design, Logger(seed=7, gap=(150.0, 1.3)))
     df = df.rename(
         columns={"time_s": "t [ms]", "height_m": "hgt_mm", "cylinder_pos_m": "stroke (mm)"}
     )
-    df["t [ms]"] *= 1000
-    df["hgt_mm"] *= 1000
-    df["stroke (mm)"] *= 1000
+    for col in ("t [ms]", "hgt_mm", "stroke (mm)"):
+        df[col] *= 1000
     c = tmp_path / "closed.csv"
     df.to_csv(c, index=False)
-    pulse_cols = {}
-    res = identify(p, c, columns=pulse_cols) if False else None
     cols = parse_columns("time_s=t [ms],height_m=hgt_mm,cylinder_pos_m=stroke (mm)")
-    from hhc.identify.logs import read_log, tidy
+    pulse_df = __import__("pandas").read_csv(p)
+    pulse_df.rename(
+        columns={"time_s": "t [ms]", "height_m": "hgt_mm", "cylinder_pos_m": "stroke (mm)"}
+    ).assign(
+        **{
+            "t [ms]": pulse_df["time_s"] * 1000,
+            "hgt_mm": pulse_df["height_m"] * 1000,
+            "stroke (mm)": pulse_df["cylinder_pos_m"] * 1000,
+        }
+    ).to_csv(p, index=False)
+    result = identify(p, c, columns=cols)
+    assert any("gap" in w for w in result.warnings)
+    assert result.plant.frf.periods < design.periods
+    from hhc.identify.validate import truth
 
-    log = tidy(read_log(c, cols))
-    assert log.gaps and log.height_every == 5
-    assert log.valid.sum() < log.valid.size
-    assert res is None
+    slow = sorted(result.to_dict()["poles"], key=lambda m: m["wn_hz"])[0]
+    true_slow = sorted(truth(MACHINE_A, design.height_set_m)["poles"], key=lambda m: m["wn_hz"])[0]
+    assert abs(slow["wn_hz"] / true_slow["wn_hz"] - 1) < 0.04
+    assert abs(result.valve.k_hydr / 0.041 - 1) < 0.1
+
+
+# --- MDF4 and CAN logs ------------------------------------------------------------------
+def _write_mdf(df, path):
+    """An MDF4 file (asammdf) with the height on its own 20 Hz raster, units in metadata."""
+    from asammdf import MDF, Signal
+
+    t = df["time_s"].to_numpy()
+    mdf = MDF(version="4.10")
+    mdf.append(
+        [
+            Signal(df["valve_cmd"].to_numpy(), t, name="valve_cmd", unit="A"),
+            Signal(df["cylinder_pos_m"].to_numpy(), t, name="cylinder_pos_m", unit="m"),
+        ]
+    )
+    fresh = np.r_[True, np.diff(df["height_m"].to_numpy()) != 0]
+    mdf.append([Signal(df["height_m"].to_numpy()[fresh], t[fresh], name="height_m", unit="m")])
+    mdf.save(path, overwrite=True)
+    mdf.close()
+
+
+_DBC = """VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: ECU
+
+BO_ 256 Valve: 2 ECU
+ SG_ valve_cmd : 0|16@1- (0.001,0) [-32|32] "A" ECU
+
+BO_ 257 Cylinder: 4 ECU
+ SG_ cylinder_pos_m : 0|32@1+ (1e-06,0) [0|4000] "m" ECU
+
+BO_ 258 Height: 2 ECU
+ SG_ height_mm : 0|16@1- (0.1,0) [-3000|3000] "mm" ECU
+"""
+
+
+def _dbc(path):
+    import cantools
+
+    path.write_text(_DBC, encoding="utf-8")
+    return cantools.database.load_file(str(path))
+
+
+def _write_can(df, path, db):
+    import can
+
+    writer = can.BLFWriter(str(path)) if path.suffix == ".blf" else can.ASCWriter(str(path))
+    valve, cyl, hgt = (db.get_message_by_name(n) for n in ("Valve", "Cylinder", "Height"))
+    h = df["height_m"].to_numpy()
+    for i, row in enumerate(df.itertuples(index=False)):
+        t = 1000.0 + row.time_s  # a bus log does not start at zero
+        for msg, data in (
+            (valve, {"valve_cmd": row.valve_cmd}),
+            (cyl, {"cylinder_pos_m": row.cylinder_pos_m}),
+        ):
+            writer.on_message_received(
+                can.Message(
+                    timestamp=t,
+                    arbitration_id=msg.frame_id,
+                    data=msg.encode(data),
+                    is_extended_id=False,
+                )
+            )
+        if i == 0 or h[i] != h[i - 1]:  # the sensor's own 20 Hz frames
+            writer.on_message_received(
+                can.Message(
+                    timestamp=t + 1e-4,
+                    arbitration_id=hgt.frame_id,
+                    data=hgt.encode({"height_mm": 1000 * row.height_m}),
+                    is_extended_id=False,
+                )
+            )
+    writer.stop()
+
+
+def test_mdf4_and_can_logs(tmp_path, capsys):
+    """The same identification from an MDF4 pulse log with a CAN .blf closed-loop log, and
+    from a .asc pulse log; DBC-decoded signals carry their units (height in mm)."""
+    logger = Logger(seed=21)
+    design = MultisineDesign(k_hydr=MACHINE_B.params.k_hydr_m_s_A, periods=12)
+    pulse = simulate_pulse_log(MACHINE_B, logger=logger)
+    closed = simulate_closed_loop_log(MACHINE_B, design, logger)
+    _write_mdf(pulse, tmp_path / "pulse.mf4")
+    db = _dbc(tmp_path / "header.dbc")
+    _write_can(closed, tmp_path / "closed.blf", db)
+    _write_can(pulse, tmp_path / "pulse.asc", db)
+    closed.to_parquet(tmp_path / "closed.parquet", index=False)
+    results = []
+    for p, c, extra in (
+        ("pulse.mf4", "closed.parquet", []),
+        (
+            "pulse.asc",
+            "closed.blf",
+            ["--dbc", str(tmp_path / "header.dbc"), "--columns", "height_m=height_mm"],
+        ),
+    ):
+        code, stdout, stderr = run(
+            capsys,
+            "identify",
+            "--pulse",
+            str(tmp_path / p),
+            "--closed-loop",
+            str(tmp_path / c),
+            "--out",
+            str(tmp_path / f"out-{p}"),
+            "--no-figures",
+            "--json",
+            *extra,
+        )
+        assert code == 0, stderr
+        results.append(json.loads(stdout))
+    for d in results:
+        assert abs(d["k_hydr"] / MACHINE_B.params.k_hydr_m_s_A - 1) < 0.1
+        assert abs(d["deadband"] - MACHINE_B.dead_band) < 0.015
+    code, _, err = run(
+        capsys,
+        "identify",
+        "--pulse",
+        str(tmp_path / "pulse.asc"),
+        "--closed-loop",
+        str(tmp_path / "closed.blf"),
+        "--out",
+        str(tmp_path / "x"),
+    )
+    assert code == 2 and "--dbc" in err

@@ -74,3 +74,14 @@ def _progress(show: bool):
         disable=not show,
         transient=True,
     )
+
+
+def machine_overrides(path: Path | None) -> dict[str, Any]:
+    """Scenario overrides that put the machine file ``path`` in place of the scenario's
+    ``[machine]`` table (checked first, so a bad file gives its own one-line error)."""
+    if path is None:
+        return {}
+    import tomllib
+
+    load_machine(path)
+    return {"machine": tomllib.loads(path.read_text(encoding="utf-8"))}

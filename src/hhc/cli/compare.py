@@ -13,9 +13,11 @@ from rich.table import Table
 from hhc.cli.common import (
     DESIGNS,
     JsonOption,
+    MachineOption,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -58,6 +60,7 @@ def compare(
             "--out", help="Directory for the comparison figures and JSON.", file_okay=False
         ),
     ] = Path("hhc-out/compare"),
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
@@ -66,7 +69,10 @@ def compare(
     from hhc.studies.compare import compare_controllers
     from hhc.studies.ground_speed import parse_budget
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     show = not json_out and console.is_terminal

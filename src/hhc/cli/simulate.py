@@ -12,9 +12,11 @@ from rich.table import Table
 
 from hhc.cli.common import (
     JsonOption,
+    MachineOption,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -39,6 +41,7 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Run a closed-loop scenario with the exact delay (Figs. 7, 9, 15; field runs)."""
@@ -46,7 +49,10 @@ def simulate(
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     total_steps = sum(
         s.duration_s / s.dt_s if s.experiment == "time" else len(s.sweep.frequencies_hz) * 3e4

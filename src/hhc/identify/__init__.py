@@ -108,7 +108,9 @@ class Identification:
         return MachineParams(
             name=name,
             k_hydr_m_s_A=vf.k_hydr,
-            delay_s=vf.delay_s,
+            # to the simulator's 1 ms step (well inside the delay's interval); [identified]
+            # keeps the fitted value
+            delay_s=round(vf.delay_s, 3),
             valve_bandwidth_hz=vf.valve_hz,
             valve_damping=min(vf.valve_zeta, 10.0),
             identified=self.section(),

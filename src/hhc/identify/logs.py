@@ -291,8 +291,11 @@ def _series_to_columns(source, sigs: dict[str, tuple[np.ndarray, np.ndarray, str
         )
     base = max(sigs, key=lambda k: sigs[k][0].size)
     t = np.asarray(sigs[base][0], dtype=float)
-    t = t - t[0] if t.size else t
-    t0 = float(sigs[base][0][0]) if t.size else 0.0
+    # start where every channel has its first value (bus frames arrive in turn)
+    first = max(float(np.asarray(v[0], dtype=float)[0]) for v in sigs.values() if len(v[0]))
+    t = t[t >= first]
+    t0 = float(t[0]) if t.size else 0.0
+    t = t - t0
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     for name, (ts, vs, unit) in sigs.items():

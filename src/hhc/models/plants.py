@@ -193,9 +193,11 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
 
 def resolve_kind(kind: str, machine: MachineParams) -> str:
     """``auto`` -> ``published`` for the paper combine's mechanics, else ``nonlinear``."""
+    if machine.identified is not None and kind in ("auto", "published", "linearized", "nonlinear"):
+        # a machine identified from its logs (hhc identify): its physical parameters are not
+        # known, its measured plant takes the place of every model of the combine
+        return "identified"
     if kind == "auto":
-        if machine.identified is not None:
-            return "identified"  # a machine identified from its logs (hhc identify)
         return "nonlinear" if changed_keys(machine) else "published"
     if kind not in PLANT_KINDS:
         raise InputError(f"plant = {kind!r}: expected one of {', '.join(['auto', *PLANT_KINDS])}")
@@ -286,6 +288,7 @@ def make_plant(
     machine = machine or MachineParams()
     kind = resolve_kind(kind, machine)
     spec = PLANT_KINDS[kind]
+    options = {k: v for k, v in options.items() if v is not None}
     unknown = sorted(set(options) - spec.options)
     if unknown:
         raise InputError(

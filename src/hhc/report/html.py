@@ -153,6 +153,59 @@ def _machine_section(params: MachineParams) -> str:
     )
 
 
+def _identified_section(params: MachineParams, limits: dict[str, Any]) -> str:
+    """Where an identified machine came from and how well it is known (``hhc identify``)."""
+    ident = params.identified
+    if ident is None:
+        return ""
+
+    def iv(x: Sequence[float], spec: str) -> str:
+        return f"{format(x[0], spec)} to {format(x[1], spec)}"
+
+    rows: list[list[Any]] = []
+    for label, modes in (("pole", ident.poles), ("zero", ident.zeros)):
+        for i, m in enumerate(modes, start=1):
+            rows.append([f"{label} {i}: wn (Hz)", f"{m.wn_hz:.3f}", iv(m.wn_hz_interval, ".3f")])
+            rows.append([f"{label} {i}: zeta", f"{m.zeta:.3f}", iv(m.zeta_interval, ".3f")])
+    unit = ident.command_unit or "command unit"
+    rows += [
+        ["high-frequency gain (m/m)", f"{ident.hf_gain:.3f}", iv(ident.hf_gain_interval, ".3f")],
+        ["delay T (s)", f"{ident.delay_s:.3f}", iv(ident.delay_s_interval, ".3f")],
+        [
+            "T + 2 zeta_v / omega_v (s)",
+            f"{ident.effective_delay_s:.3f}",
+            iv(ident.effective_delay_s_interval, ".3f"),
+        ],
+        [f"k_hydr (m/s per {unit})", f"{ident.k_hydr:.4g}", iv(ident.k_hydr_interval, ".4g")],
+        [f"dead band ({unit})", f"{ident.deadband:.4g}", iv(ident.deadband_interval, ".4g")],
+        ["valve (Hz, zeta)", f"{ident.valve_hz:.2f}, {ident.valve_zeta:.2f}", "-"],
+    ]
+    unc = limits.get("uncertainty") or {}
+    for name, u in unc.items():
+        if u.get("bandwidth_hz_interval"):
+            rows.append([f"{name}: bandwidth (Hz)", "-", iv(u["bandwidth_hz_interval"], ".3f")])
+        if u.get("ms_interval"):
+            rows.append([f"{name}: Ms", "-", iv(u["ms_interval"], ".3f")])
+        if u.get("unstable_share"):
+            rows.append([f"{name}: unstable draws", f"{100 * u['unstable_share']:.0f} %", "-"])
+    warn = "".join(f"<li>{html.escape(w)}</li>" for w in ident.warnings)
+    return (
+        "<h3 id='identified'>Identified from test logs</h3>"
+        + _p(
+            f"This machine was identified by <code>hhc identify</code> from the pulse test "
+            f"<code>{html.escape(ident.pulse_log)}</code> and the closed-loop multisine test "
+            f"<code>{html.escape(ident.closed_loop_log)}</code> (period {ident.period_s:g} s). "
+            "Its plant is the identified one wherever the paper's Eq. (20) would be used; its "
+            "physical parameters below are the paper's defaults and are not used by that plant. "
+            f"Fit on held-back data: NRMSE {ident.fit_nrmse:.3f} (height, closed-loop test), "
+            f"{ident.pulse_nrmse:.4f} (stroke, pulse test). Intervals are 95 %; the loop "
+            "intervals come from drawing the plant parameters from the fit's covariance."
+        )
+        + _table("identified-table", ["quantity", "identified", "95 % interval"], rows)
+        + (f"<p>Warnings of the identification:</p><ul>{warn}</ul>" if warn else "")
+    )
+
+
 def _modes_section(limits: dict[str, Any]) -> str:
     rows = []
     for label, modes, ref in (
@@ -538,7 +591,7 @@ def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]
     params = plan.params
     sections = [
         _binding_section(data),
-        _machine_section(params),
+        _machine_section(params) + _identified_section(params, data["limits"]),
         _modes_section(data["limits"]),
         _limits_section(data["limits"], figures),
         _experiments_section(data["experiments"], figures),
