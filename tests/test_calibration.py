@@ -60,7 +60,7 @@ def test_table_ii_comparison():
         if row["model"] is not None:
             assert row["difference"] == pytest.approx(row["model"] - row["table_ii"])
     by = {r["symbol"]: r for r in rows}
-    # Table II is inconsistent (seed notes): its F_Az is an order of magnitude off the model
+    # Table II is inconsistent (tests/reference/README.md): its F_Az is an order of magnitude off the model
     assert abs(by["F_Az_N"]["difference"]) > 1e5
     assert by["F_f_N"]["model"] + by["F_r_N"]["model"] == pytest.approx(
         PARAMS.total_mass_kg * PARAMS.g_m_s2

@@ -127,7 +127,7 @@ def test_limits_with_designed_controllers(capsys, tmp_path):
     )
     designs = {d["name"]: d for d in json.loads(out)["designs"]}
     assert all(d["stable"] for d in designs.values())
-    # issue 5 acceptance: the tuned PI reaches 1.3 times the bandwidth of Eq. (30) with Ms <= 2
+    # the tuned PI reaches 1.3 times the bandwidth of Eq. (30) with Ms <= 2
     assert designs["pi-tuned"]["bandwidth_hz"] >= 1.3 * designs["pi-eq30"]["bandwidth_hz"]
     assert designs["pi-tuned"]["ms"] <= 2.0 * 1.005
     code, _, err = run(capsys, "limits", "--controllers", "magic", "--out", str(tmp_path))

@@ -1,4 +1,4 @@
-"""`hhc linearize`, `hhc calibrate`, `hhc operating-points`, `hhc limits --plant nonlinear` (issue 3)."""
+"""`hhc linearize`, `hhc calibrate`, `hhc operating-points`, `hhc limits --plant nonlinear`."""
 
 import json
 
@@ -13,7 +13,7 @@ def test_linearize_json_matches_eq20(capsys, tmp_path):
     assert code == 0
     data = json.loads(out)
     assert {"poles", "zeros", "hf_gain", "operating_point"} <= set(data)
-    # issue 3 acceptance: Eq. (20) natural frequencies within 5 %, damping within 0.02
+    # Eq. (20) natural frequencies within 5 %, damping within 0.02
     eq20 = json.loads(run(capsys, "limits", "--json", "--out", str(tmp_path))[1])
     for got, want in zip(
         data["poles"] + data["zeros"], eq20["poles"] + eq20["zeros"], strict=False

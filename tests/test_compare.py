@@ -1,4 +1,4 @@
-"""Controller designs and `hhc compare` (issue 5)."""
+"""Controller designs and `hhc compare`."""
 
 import json
 
@@ -49,7 +49,7 @@ def test_compare_paper_blocks_case3(capsys, tmp_path):
     }
     for r in rows.values():
         assert keys <= set(r) and not r["diverged"]
-    # issue 5 acceptance: look-ahead with the sensor 3 m ahead >= 5x lower RMS than Eq. (30)
+    # look-ahead with the sensor 3 m ahead >= 5x lower RMS than Eq. (30)
     # on case 3 (nonlinear combine, 0.3 s delay, sensor noise on)
     assert rows["pi-eq30"]["rms_error_m"] >= 5 * rows["lookahead-sensor"]["rms_error_m"]
     assert rows["pi-tuned"]["bandwidth_hz"] >= 1.3 * rows["pi-eq30"]["bandwidth_hz"]

@@ -1,4 +1,4 @@
-"""Look-ahead feedforward against delay errors and sensor lag (issue 5): the centred
+"""Look-ahead feedforward against delay errors and sensor lag: the centred
 median of the terrain sensor and the hedged preview target."""
 
 import dataclasses

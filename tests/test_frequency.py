@@ -26,7 +26,7 @@ def test_pi_eq30_delay_bandwidth_is_017_hz():
 
 def test_pi_eq30_delay_other_quantities():
     lp = loop(PI_EQ30, 0.3)
-    # seed notes values, to their printed precision
+    # tests/reference/README.md values, to their printed precision
     assert bandwidth_hz(lp, "S=-3dB") == pytest.approx(ref.PI_EQ30_BANDWIDTH_3DB_HZ, abs=0.001)
     ms, f = peak_sensitivity(lp)
     assert ms == pytest.approx(ref.PI_EQ30_MS, abs=0.005)
@@ -39,7 +39,7 @@ def test_pi_eq30_delay_other_quantities():
 
 def test_p_control_no_delay():
     lp = loop(PID(0.284), 0.0)
-    # seed notes (Fig. 11): -3 dB at 0.29 Hz, 0 dB at 1.24 Hz, Ms 2.46
+    # tests/reference/README.md (Fig. 11): -3 dB at 0.29 Hz, 0 dB at 1.24 Hz, Ms 2.46
     assert bandwidth_hz(lp, "S=-3dB") == pytest.approx(ref.P_BANDWIDTH_3DB_HZ, abs=0.005)
     assert bandwidth_hz(lp) == pytest.approx(ref.P_BANDWIDTH_0DB_HZ, abs=0.005)
     assert peak_sensitivity(lp)[0] == pytest.approx(ref.P_MS, abs=0.005)

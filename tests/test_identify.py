@@ -1,4 +1,4 @@
-"""Issue 13: identify a machine from its test logs; validation on known, non-paper machines.
+"""Identify a machine from its test logs; validation on known, non-paper machines.
 
 The logs come from hhc's nonlinear simulator (Eqs. 1-16 with the Eq. 22 valve, a dead band
 and an exact delay that is not a multiple of the 10 ms log period), recorded with 4 mm

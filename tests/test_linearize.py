@@ -51,7 +51,7 @@ def test_orders(lin):
     force = linearize(None, PARAMS, actuator="force")
     assert force.order == 6
     assert force.relative_degree == 2
-    # the seed notes: the force-input zeros equal the velocity-input zeros
+    # tests/reference/README.md: the force-input zeros equal the velocity-input zeros
     assert np.allclose(_upper(force.zeros), _upper(lin.zeros), rtol=1e-5)
     # and the force-input model's locked-cylinder modes are not its poles any more
     assert len(force.poles) == 6
@@ -142,5 +142,5 @@ def test_operating_point_study():
 
 
 def test_low_frequency_gain_near_eq20(lin):
-    """Not fitted: s P(s) at s = 0 against Eq. (20)'s 6.27; within 5 % (seed notes found +8 %)."""
+    """Not fitted: s P(s) at s = 0 against Eq. (20)'s 6.27; within 5 % (tests/reference/README.md: +8 %)."""
     assert lin.lf_gain == pytest.approx(6.2687, rel=0.05)

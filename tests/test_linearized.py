@@ -12,10 +12,10 @@ from hhc.params import MachineParams
 from tests.reference import paper_values as ref
 
 
-def test_mechanical_eigenvalues_match_seed_notes():
+def test_mechanical_eigenvalues_match_the_recorded_reading():
     a = linearized_plant().A
     eig = np.linalg.eigvals(a)
-    # seed notes: -1.349+-12.388i, -0.608+-8.984i and zeros (l_c integrator, rigid mode); 1e-3 abs
+    # tests/reference/README.md: -1.349+-12.388i, -0.608+-8.984i and zeros (l_c integrator, rigid mode); 1e-3 abs
     for target in ref.EQ17_19_EIGS:
         assert np.min(np.abs(eig - target)) < 1e-3
     assert np.sum(np.abs(eig) < 1e-6) == 3
@@ -23,7 +23,7 @@ def test_mechanical_eigenvalues_match_seed_notes():
 
 def test_output_map_from_geometry():
     out = output_map(MachineParams())
-    # seed notes: dh = dv + 2.755 dtheta - 3.558 dbeta (three digits)
+    # tests/reference/README.md: dh = dv + 2.755 dtheta - 3.558 dbeta (three digits)
     assert out.dtheta_gain_m_rad == pytest.approx(ref.OUTPUT_DTHETA, abs=5e-4)
     assert out.dbeta_gain_m_rad == pytest.approx(ref.OUTPUT_DBETA, abs=5e-4)
 

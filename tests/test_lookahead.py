@@ -1,4 +1,4 @@
-"""Look-ahead feedforward (issue 5): preview sources and the plant inverse."""
+"""Look-ahead feedforward: preview sources and the plant inverse."""
 
 import control
 import numpy as np

@@ -1,4 +1,4 @@
-"""LQR/LQG (issue 5): the LQR's simulated cost equals x0' P x0; the delayed LQG is stable."""
+"""LQR/LQG: the LQR's simulated cost equals x0' P x0; the delayed LQG is stable."""
 
 import control
 import numpy as np
@@ -10,7 +10,7 @@ from hhc.models import published_plant
 
 
 def test_lqr_simulated_cost_matches_riccati():
-    # issue 5 acceptance: LQR cost on the undelayed linear plant equals x0' P x0 within 1 %
+    # LQR cost on the undelayed linear plant equals x0' P x0 within 1 %
     sys = control.ss(published_plant())
     n = sys.A.shape[0]
     q = np.asarray(sys.C).T @ np.asarray(sys.C) + 1e-3 * np.eye(n)

@@ -28,7 +28,7 @@ def test_eq20_modes_match_text():
 
 
 def test_eq20_minimum_phase_lightly_damped_zeros():
-    # seed notes: zeros in the left half plane, lightly damped (zeta < 0.12)
+    # tests/reference/README.md: zeros in the left half plane, lightly damped (zeta < 0.12)
     zeros = published_plant().zeros()
     assert np.all(zeros.real < 0)
     _, z = transmission_modes(published_plant())

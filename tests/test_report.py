@@ -1,4 +1,4 @@
-"""`hhc report` (issue 6): one self-contained HTML page whose numbers are the commands' JSON."""
+"""`hhc report`: one self-contained HTML page whose numbers are the commands' JSON."""
 
 from __future__ import annotations
 
@@ -111,15 +111,18 @@ def test_report_files_and_sections(report):
     parsed.feed(html)
     # every figure is embedded as a PNG data URI and also written as a file
     assert len(parsed.images) >= 10
+    prefix = "data:image/png;base64,"
     for img in parsed.images:
-        assert img["src"].startswith("data:image/png;base64,")
-        assert (report / "figures").rglob(img["data-file"])
+        assert img["src"].startswith(prefix)
+        files = list((report / "figures").rglob(img["data-file"]))
+        assert len(files) == 1, f"{img['data-file']}: {len(files)} files"
+        assert base64.b64decode(img["src"][len(prefix) :]) == files[0].read_bytes()
     assert len(list((report / "figures").rglob("*.png"))) == len(parsed.images)
     assert "The binding limit for this machine is the transport delay" in html
 
 
 def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
-    """Issue 6: every number in the report comes from the code paths of hhc limits,
+    """Every number in the report comes from the code paths of hhc limits,
     hhc simulate, hhc compare and hhc sweep; checked cell by cell against their --json."""
     parsed = _Tables()
     parsed.feed((report / "report.html").read_text(encoding="utf-8"))
@@ -241,7 +244,7 @@ def _chromium():
 
 
 def test_report_renders_in_headless_chromium(report):
-    """Issue 6: the page in a real browser: every figure loads, nothing is wider than the
+    """The page in a real browser: every figure loads, nothing is wider than the
     page; a full-page screenshot is kept in $HHC_ARTIFACTS (default test-artifacts/)."""
     browser, driver_path = _chromium()
     from selenium import webdriver

@@ -14,7 +14,7 @@ def _close(poles, target, tol):
 def test_marked_gains():
     rl = root_locus(published_plant(), (0.284, 150.0))
     low, high = rl.marked_poles
-    # seed notes, to their printed precision (0.01 abs; -536 to 1 abs)
+    # tests/reference/README.md, to their printed precision (0.01 abs; -536 to 1 abs)
     for target in ref.P_CLOSED_LOOP_POLES:
         assert _close(low, target, 0.01)
     for target in ref.P150_CLOSED_LOOP_POLES:

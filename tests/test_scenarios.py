@@ -1,4 +1,4 @@
-"""Scenarios and `hhc simulate` (issue 4): the paper's experiments, bad input, contracts."""
+"""Scenarios and `hhc simulate`: the paper's experiments, bad input, contracts."""
 
 import json
 
@@ -20,7 +20,7 @@ def test_shipped_scenarios_are_versioned():
 
 
 def test_paper_blocks_three_cases_ordered(capsys):
-    # issue 4 acceptance: RMS error case 1 < case 2 < case 3 (Fig. 15's ordering)
+    # RMS error case 1 < case 2 < case 3 (Fig. 15's ordering)
     code, out, _ = run(capsys, "simulate", "paper-blocks", "--json")
     data = json.loads(out)
     assert data["scenario"] == "paper-blocks"
@@ -55,7 +55,7 @@ def test_paper_bode_matches_linear_closed_loop():
     spec, src = load_scenario("paper-bode")
     sweep = run_scenario(spec, src).cases[0].sweep
     below = sweep.frequency_hz < 3.0 + 1e-9
-    # issue 4 acceptance: within 1 dB and 10 degrees below 3 Hz (Fig. 9)
+    # within 1 dB and 10 degrees below 3 Hz (Fig. 9)
     assert np.max(np.abs(sweep.gain_error_db[below])) < 1.0
     assert np.max(np.abs(sweep.phase_error_deg[below])) < 10.0
 

@@ -1,4 +1,4 @@
-"""Look-ahead on the field (issue 5): the commissioning test that identifies the machine's
+"""Look-ahead on the field: the commissioning test that identifies the machine's
 effective delay, and the self-measured ground under the tires for the body-motion
 prediction. Each test states what it checks and its tolerance."""
 
@@ -146,7 +146,7 @@ def _worst_rms(design, extra=None, n=5):
 
 @pytest.mark.slow
 def test_lookahead_worst_case_is_three_times_better_than_pi_on_field_iso_c():
-    # issue 5: over the 5 seeded perturbations `hhc compare --robust-runs 5` uses, the
+    # over the 5 seeded perturbations `hhc compare --robust-runs 5` uses, the
     # look-ahead's worst RMS error is at most a third of PI's worst (observed 0.77 vs 2.85 cm)
     pi = _worst_rms("pi-eq30")
     ahead = _worst_rms("lookahead-sensor")

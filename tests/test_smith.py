@@ -1,4 +1,4 @@
-"""Smith predictor (issue 5): with a perfect model the loop is the delay-free loop, delayed."""
+"""Smith predictor: with a perfect model the loop is the delay-free loop, delayed."""
 
 import control
 import numpy as np

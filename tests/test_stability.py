@@ -38,7 +38,7 @@ def test_paper_cases():
     assert stability(DelayedTF(PI_EQ30.tf() * p, 0.3)).stable  # case 3 of Fig. 15
     unstable = stability(DelayedTF(PI_EQ31.tf() * p, 0.3))
     assert not unstable.stable  # Section V: Eq. (30) is used "to ensure stability"
-    # seed notes: closed-loop pole at +0.53 with Pade(8); exact root within 0.01
+    # tests/reference/README.md: closed-loop pole at +0.53 with Pade(8); exact root within 0.01
     assert unstable.rightmost_pole.real == pytest.approx(ref.PI_EQ31_DELAY_RIGHTMOST_RE, abs=0.01)
     assert stability(DelayedTF(PI_EQ31.tf() * p, 0.0)).stable
 

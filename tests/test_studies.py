@@ -1,4 +1,4 @@
-"""Maximum ground speed and robustness studies (issue 5)."""
+"""Maximum ground speed and robustness studies."""
 
 import pytest
 
@@ -70,7 +70,7 @@ def test_robustness_study_reports_nominal_median_worst():
 
 @pytest.mark.slow
 def test_lookahead_doubles_the_ground_speed_of_eq30_on_field_iso_c():
-    """Issue 5: on field-iso-c at the default budget (|e| <= 5 cm over 95 % of the distance,
+    """On field-iso-c at the default budget (|e| <= 5 cm over 95 % of the distance,
     no strike) the look-ahead's maximum ground speed is at least twice the PI of Eq. (30)'s
     (observed 1.98 m/s against >= 12 m/s, the top of the scan)."""
     spec, src = load_scenario("field-iso-c")

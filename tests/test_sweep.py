@@ -1,4 +1,4 @@
-"""What-if sweeps (issue 6): table, resume after a kill, local vs Dask, bad input."""
+"""What-if sweeps: table, resume after a kill, local vs Dask, bad input."""
 
 from __future__ import annotations
 

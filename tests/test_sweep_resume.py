@@ -1,4 +1,4 @@
-"""Sweeps that really resume (issue 12): kill -9 with the default workers, fingerprints,
+"""Sweeps that really resume: kill -9 with the default workers, fingerprints,
 the lock, orphans, the size limit and the scheduler address."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Tuned PI/PID: bandwidth under Ms, delay-margin and rejection constraints (issue 5 item 1)."""
+"""Tuned PI/PID: bandwidth under Ms, delay-margin and rejection constraints."""
 
 import pytest
 
@@ -26,7 +26,7 @@ def test_tuned_meets_constraints_with_exact_analysis(setup, structure):
     # grid search vs exact analysis: Ms within 0.5 % above the limit at most
     assert rep.ms <= 2.0 * 1.005
     assert rep.delay_margin_s >= 0.1
-    # issue 5 acceptance: at least 1.3 times the bandwidth of Eq. (30), both definitions
+    # at least 1.3 times the bandwidth of Eq. (30), both definitions
     eq30 = analyze_loop(plant, PI_EQ30, act)
     assert rep.bandwidth_hz >= 1.3 * eq30.bandwidth_hz
     assert rep.bandwidth_3db_hz >= 1.3 * eq30.bandwidth_3db_hz

@@ -1,4 +1,4 @@
-"""Checked, atomic output (issue 12): a failed run never damages the last good one.
+"""Checked, atomic output: a failed run never damages the last good one.
 
 Every command that writes follows the same two rules (SQLite's "write, then rename"):
 

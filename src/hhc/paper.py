@@ -4,7 +4,7 @@ Combine Harvester Header Height Control" (the paper hhc implements).
 This module is reference data, not parameters: it holds what the paper prints, each
 value with the place it comes from. Models build on it (Eq. 20, Eqs. 17-19) and the
 ``hhc limits`` table shows it in its "paper" column. Where the OCR text was garbled, the
-reading used is the one recorded in ``shared/notes/seed-notes.md``.
+reading used is the one recorded in ``tests/reference/README.md``.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ EQ20_ZEROS = (-1.48 + 12.9j, -1.48 - 12.9j, -1.05 + 11.7j, -1.05 - 11.7j)
 #: Eq. (20): poles of P_com(s) in 1/s, including the integrator of the velocity input.
 EQ20_POLES = (0.0 + 0.0j, -1.35 + 12.9j, -1.35 - 12.9j, -0.61 + 8.87j, -0.61 - 8.87j)
 
-#: Eqs. (17)-(19), read as in the seed notes: the last term of each equation is the heave
+#: Eqs. (17)-(19), read as in ``tests/reference/README.md``: the last term of each equation is the heave
 #: rate dv/dt. Each row maps the regressors
 #: (l_c, l_c'', beta, theta, v, theta', v') to the acceleration on the left-hand side.
 EQ17_19_REGRESSORS = ("l_c", "l_c_ddot", "beta", "theta", "v", "theta_dot", "v_dot")
@@ -50,7 +50,7 @@ TEXT_P_BANDWIDTH_HZ = 0.4
 TEXT_PI_DELAY_BANDWIDTH_HZ = 0.17
 
 #: Table II: the equilibrium the paper linearized about. Angles in rad, lengths in m,
-#: forces in N. The table is not self-consistent (see the seed notes); it is kept as printed.
+#: forces in N. The table is not self-consistent (see ``tests/reference/README.md``); it is kept as printed.
 TABLE_II = MappingProxyType(
     {
         "alpha_rad": 0.113,

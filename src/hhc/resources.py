@@ -1,4 +1,4 @@
-"""How much a run will cost, estimated before anything is allocated (issue 12).
+"""How much a run will cost, estimated before anything is allocated.
 
 A duration, a terrain or a sweep can ask for more memory or time than the machine has.
 These checks estimate the cost from the configuration alone and refuse, with the estimate

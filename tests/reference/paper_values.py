@@ -1,7 +1,7 @@
 """Published values the tests check against, each with its source.
 
 These are typed in from the paper text and the checked reading of it in
-``shared/notes/seed-notes.md``; they are deliberately not imported from ``hhc.paper``
+``README.md`` beside this file; they are deliberately not imported from ``hhc.paper``
 so that a typo in one place is caught by the other.
 """
 
@@ -15,13 +15,13 @@ EQ20_HF_GAIN = 3.5832  # Eq. (20)
 # Section IV-C: bandwidth with the 0.3 s delay and the PI of Eq. (30).
 PI_EQ30_DELAY_BANDWIDTH_HZ = 0.17
 
-# Seed notes, Eqs. (17)-(19) reading: eigenvalues of the 6x6 mechanical state matrix.
+# README.md, Eqs. (17)-(19) reading: eigenvalues of the 6x6 mechanical state matrix.
 EQ17_19_EIGS = (-1.349 + 12.388j, -0.608 + 8.984j)
-# Seed notes: linearized output map dh = dv + 2.755 dtheta - 3.558 dbeta.
+# README.md: linearized output map dh = dv + 2.755 dtheta - 3.558 dbeta.
 OUTPUT_DTHETA = 2.755
 OUTPUT_DBETA = -3.558
 
-# Seed notes, Section IV: P control kp = 0.284, no delay.
+# README.md, Section IV: P control kp = 0.284, no delay.
 P_BANDWIDTH_3DB_HZ = 0.29
 P_BANDWIDTH_0DB_HZ = 1.24
 P_MS = 2.46
@@ -29,13 +29,13 @@ P_CLOSED_LOOP_POLES = (-1.35 + 12.90j, -0.245 + 8.97j, -1.75)
 # kp = 150: closed-loop poles next to the open-loop zeros (Fig. 10).
 P150_CLOSED_LOOP_POLES = (-536.0, -1.48 + 12.91j, -1.00 + 11.71j)
 
-# Seed notes: PI of Eq. (30) with exact 0.3 s delay.
+# README.md: PI of Eq. (30) with exact 0.3 s delay.
 PI_EQ30_GAIN_MARGIN = 4.55
 PI_EQ30_PHASE_MARGIN_DEG = 66.5
 PI_EQ30_CROSSOVER_HZ = 0.150
 PI_EQ30_MS = 1.32
 PI_EQ30_MS_FREQ_HZ = 0.54
 PI_EQ30_BANDWIDTH_3DB_HZ = 0.105
-# Seed notes: PI of Eq. (31) with the delay: closed-loop pole at +0.53, PM -24 deg.
+# README.md: PI of Eq. (31) with the delay: closed-loop pole at +0.53, PM -24 deg.
 PI_EQ31_DELAY_RIGHTMOST_RE = 0.53
 PI_EQ31_DELAY_PHASE_MARGIN_DEG = -24.0

@@ -2,7 +2,7 @@
 linearization reproduces Eq. (20), and the comparison with Table II.
 
 Eq. (20) gives the plant P_com(s) from dl_c/dt to h: poles, zeros and the high-frequency
-gain 3.5832. Tables I-II are not self-consistent (see ``shared/notes/seed-notes.md``), so
+gain 3.5832. Tables I-II are not self-consistent (see ``tests/reference/README.md``), so
 the nonlinear model cannot use them as printed:
 
 - the front axle distance a is 2.9 m instead of Table I's 2.0 m (the one table change that
@@ -254,7 +254,7 @@ def table_ii_comparison(
 ) -> list[dict[str, Any]]:
     """Table II next to the model's equilibrium at ``height_m`` (default ``h_set_m``).
 
-    Table II is not self-consistent (seed notes), so this reports rather than fits: one row
+    Table II is not self-consistent (``tests/reference/README.md``), so this reports rather than fits: one row
     per Table II symbol with the printed value, the model's, and their difference. alpha
     has no model counterpart (zeta_c and alpha_0 enter only through gamma_0) and is
     reported with ``model`` None.

@@ -1,4 +1,4 @@
-"""The ``hhc test-signal`` and ``hhc identify`` commands (issue 13): parse -> :mod:`hhc.identify`
+"""The ``hhc test-signal`` and ``hhc identify`` commands: parse -> :mod:`hhc.identify`
 -> print/write. Registered on the typer app by :func:`register`."""
 
 from __future__ import annotations

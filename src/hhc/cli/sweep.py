@@ -1,4 +1,4 @@
-"""The ``hhc sweep`` command (issue 6): parse -> :mod:`hhc.sweeps` -> print/write.
+"""The ``hhc sweep`` command: parse -> :mod:`hhc.sweeps` -> print/write.
 
 Registered on the typer app by :func:`register` (``hhc.cli.app`` calls it).
 """

@@ -1,4 +1,4 @@
-"""The controllers hhc compares, designed for a plant and a delay (issue 5).
+"""The controllers hhc compares, designed for a plant and a delay.
 
 | name | feedback | preview |
 |---|---|---|

@@ -1,7 +1,7 @@
 """PI/PID controllers for loop analysis (Eqs. 30-31).
 
 The controller output is a cylinder velocity command in m/s per m of height error: the
-gains of Eqs. (30)-(31) act on P_com(s) directly (seed notes); the valve current is the
+gains of Eqs. (30)-(31) act on P_com(s) directly (``tests/reference/README.md``); the valve current is the
 command divided by k_hydr.
 """
 

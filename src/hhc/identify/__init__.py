@@ -1,4 +1,4 @@
-"""Identify your own combine from two test logs (issue 13; Sec. III-A and Fig. 9 of the paper).
+"""Identify your own combine from two test logs (Sec. III-A and Fig. 9 of the paper).
 
 - :mod:`hhc.identify.signals`: the pulse test and the closed-loop multisine test programs;
 - :mod:`hhc.identify.logs`: CSV, Parquet, MDF4 and CAN (+DBC) readers, checks and tidying;

@@ -7,7 +7,7 @@ logger on the machine would (:class:`Logger`): a slow height sensor that holds e
 reading, sensor noise, an offset, quantised readings, jitter in the time stamps, and
 optionally a gap. :func:`truth` gives what identification should find: the machine's own
 linearization at the test's height (exact delay), and :func:`compare_with_truth` the
-errors, the quantities of the acceptance in issue 13.
+errors, the quantities identification is judged by.
 
 The identification sees the logs only, never the machine.
 """

@@ -70,7 +70,7 @@ def velocity_command_path(
     """Cylinder velocity command (m/s) -> actual velocity (m/s).
 
     The gains of Eqs. (30)-(31) command a cylinder velocity; the controller's current is
-    that command divided by k_hydr (seed notes), so k_hydr cancels and only the delay and
+    that command divided by k_hydr (``tests/reference/README.md``), so k_hydr cancels and only the delay and
     the valve dynamics remain.
     """
     return actuator(params, kind, delay_s) * (1.0 / params.k_hydr_m_s_A)

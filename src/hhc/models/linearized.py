@@ -1,6 +1,6 @@
 """Eqs. (17)-(19): the paper's linearized combine + header dynamics as a state space.
 
-The equations are read as recorded in ``shared/notes/seed-notes.md``: the last term of
+The equations are read as recorded in ``tests/reference/README.md``: the last term of
 each is the heave rate dv/dt. The input is the cylinder velocity u = dl_c/dt; since the
 equations contain l_c'' = du/dt, the rates are replaced by the shifted states
 p_q = q' - c_q u (c_q the l_c'' coefficient of q's equation), which removes the input

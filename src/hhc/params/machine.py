@@ -81,7 +81,7 @@ class MachineParams(BaseModel):
         2.9,
         "m",
         "calibrated: the one table change that lets the nonlinear model's poles match "
-        "Eq. (20) with Table I's masses, inertias and tires (seed notes; "
+        "Eq. (20) with Table I's masses, inertias and tires (tests/reference/README.md; "
         "hhc.analysis.calibration.FIXED_CHANGES), Table I printed 2.0",
         "front axle ahead of the body centre of gravity, a",
         gt=0,
@@ -138,7 +138,7 @@ class MachineParams(BaseModel):
     h_set_m: float = _field(
         0.2,
         "m",
-        "chosen: tip about 0.2 m above ground at the operating point (seed notes); "
+        "chosen: tip about 0.2 m above ground at the operating point (tests/reference/README.md); "
         "Table II does not close",
         "header height set point of the default operating point",
         gt=-5,

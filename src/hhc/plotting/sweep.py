@@ -1,4 +1,4 @@
-"""Figure of a what-if sweep (issue 6): bandwidth and RMS error against the swept parameters.
+"""Figure of a what-if sweep: bandwidth and RMS error against the swept parameters.
 
 Top: the feedback loop's bandwidth in Hz, both definitions (|S| = 0 dB solid, |S| = -3 dB
 dashed); bottom: the RMS height error of the simulated run in cm. The first swept

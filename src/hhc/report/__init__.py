@@ -1,4 +1,4 @@
-"""The study report (issue 6): one command from a machine file to a readable report.
+"""The study report: one command from a machine file to a readable report.
 
 :func:`~hhc.report.study.run_report` computes every part with the same code as the
 commands (``hhc limits``, ``hhc simulate``, ``hhc compare``, ``hhc sweep``);

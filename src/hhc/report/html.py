@@ -1,4 +1,4 @@
-"""The study report as one self-contained HTML file (issue 6).
+"""The study report as one self-contained HTML file.
 
 :func:`render_html` turns a computed :class:`~hhc.report.study.Report` (its ``to_dict()``) and
 the PNG figures written for it into one page: figures are embedded as ``data:`` URIs, the style

@@ -1,4 +1,4 @@
-"""Everything the study report shows, computed by the same code as the commands (issue 6).
+"""Everything the study report shows, computed by the same code as the commands.
 
 :func:`run_report` runs, for one machine:
 

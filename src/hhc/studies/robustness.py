@@ -1,4 +1,4 @@
-"""Robustness: every controller on seeded perturbations of the machine (issue 5).
+"""Robustness: every controller on seeded perturbations of the machine.
 
 The perturbation set: header mass and inertia, tire stiffness and damping each within
 +-20 % of nominal (the header inertia is perturbed about its own centre of gravity and

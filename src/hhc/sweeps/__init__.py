@@ -1,4 +1,4 @@
-"""What-if sweeps (issue 6): vary scenario keys over a grid or a seeded random sample and
+"""What-if sweeps: vary scenario keys over a grid or a seeded random sample and
 tabulate, per point, the loop's limits (bandwidth, Ms, delay margin with the exact delay)
 and the simulated run's errors.
 

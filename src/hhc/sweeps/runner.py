@@ -1,4 +1,4 @@
-"""Running a what-if sweep (issue 6): every point's limits and simulation metrics, resumably.
+"""Running a what-if sweep: every point's limits and simulation metrics, resumably.
 
 Each point is the sweep's scenario case with the point's keys set on top (the ``--set``
 mechanism, so a swept key wins over the case's own). Per point:

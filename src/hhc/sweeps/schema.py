@@ -1,4 +1,4 @@
-"""The sweep file of ``hhc sweep`` (issue 6, what-if sweeps): which scenario keys vary, and how.
+"""The sweep file of ``hhc sweep`` (what-if sweeps): which scenario keys vary, and how.
 
 A sweep file is TOML validated here (pydantic, unknown keys and NaN/inf refused)::
 

@@ -1,4 +1,4 @@
-"""Where a sweep keeps its rows (issue 12): one lock, one fingerprint, rows made durable.
+"""Where a sweep keeps its rows: one lock, one fingerprint, rows made durable.
 
 A sweep's table ``DIR/<name>.csv`` is appended row by row while it runs, so that a kill
 loses at most the points in flight. Three things keep a resumed table honest:

@@ -1,4 +1,4 @@
-"""Local worker processes that die with their parent (issue 12).
+"""Local worker processes that die with their parent.
 
 A sweep's points run in a :class:`~concurrent.futures.ProcessPoolExecutor`. If the parent is
 killed (``kill -9``), the standard pool's workers would live on as orphans, computing points
