@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
@@ -60,7 +59,30 @@ def _machine(path: Path | None) -> MachineParams:
 
 
 def _print_json(obj: Any) -> None:
-    typer.echo(json.dumps(obj, indent=2, allow_nan=False))
+    from hhc.output import dumps_json
+
+    typer.echo(dumps_json(obj))  # NaN and inf as null
+
+
+def _controller_names(names: str) -> list[str]:
+    """The designs of ``--controllers a,b``: at least one, each known, none twice."""
+    from hhc.errors import InputError
+
+    wanted = [n.strip() for n in names.split(",")]
+    if not any(wanted):
+        raise InputError(
+            f"--controllers = {names!r}: no controller named; expected names from {', '.join(DESIGNS)}"
+        )
+    unknown = [n for n in wanted if n not in DESIGNS]
+    if unknown:
+        raise InputError(
+            f"--controllers {','.join(n or '(empty name)' for n in unknown)}: unknown; "
+            f"expected comma-separated names from {', '.join(DESIGNS)}"
+        )
+    twice = sorted({n for n in wanted if wanted.count(n) > 1})
+    if twice:
+        raise InputError(f"--controllers = {names!r}: {', '.join(twice)} twice; expected each once")
+    return wanted
 
 
 def _progress(show: bool):

@@ -15,6 +15,7 @@ from hhc.cli.common import (
     JsonOption,
     MachineOption,
     PlantChoice,
+    _controller_names,
     _machine,
     _print_json,
     console,
@@ -49,12 +50,15 @@ def limits(
 ) -> None:
     """The fundamental-limits analysis of Section IV (poles, zeros, bandwidth, margins, stability)."""
     from hhc.analysis.limits import limits_study
+    from hhc.output import StagedOutput
     from hhc.plotting.limits import write_limits_figures
 
     params = _machine(machine)
-    designs = _design_rows(controllers, plant.value, params) if controllers else []
-    study = limits_study(params, plant.value, actuator.value)
-    figures = write_limits_figures(study, out)
+    with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
+        designs = _design_rows(controllers, plant.value, params) if controllers else []
+        study = limits_study(params, plant.value, actuator.value)
+        figures = stage.final(write_limits_figures(study, stage.dir))
+        stage.commit()
     if json_out:
         _print_json({**study.to_dict(), "designs": designs, "figures": [str(p) for p in figures]})
         return
@@ -92,15 +96,9 @@ def limits(
 def _design_rows(names: str, plant_kind: str, params: MachineParams) -> list[dict[str, Any]]:
     """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
     from hhc.analysis.limits import plant_tf
-    from hhc.controllers.design import DESIGN_NAMES, design_controller
-    from hhc.errors import InputError
+    from hhc.controllers.design import design_controller
 
-    wanted = [n.strip() for n in names.split(",") if n.strip()]
-    unknown = [n for n in wanted if n not in DESIGN_NAMES]
-    if unknown:
-        raise InputError(
-            f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
-        )
+    wanted = _controller_names(names)
     tf = plant_tf(plant_kind, params)
     rows = []
     for name in wanted:
