@@ -121,16 +121,18 @@ def calibrate(
         table_ii_comparison,
     )
     from hhc.analysis.calibration import calibrate as do_calibrate
+    from hhc.output import check_out_file, replace_atomically
 
     params = _machine(machine)
+    if write is not None:
+        check_out_file(write, "--write")  # before the fit: writable, not a directory
     result = do_calibrate(params, height_m=height)
     table_ii = table_ii_comparison(result.params, height)
     if write is not None:
         fields = {"name": result.params.name, **FIXED_CHANGES, **result.values}
+        text = "".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items())
         write.parent.mkdir(parents=True, exist_ok=True)
-        write.write_text(
-            "".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items()), encoding="utf-8"
-        )
+        replace_atomically(write, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     if json_out:
         _print_json(
             {
@@ -214,14 +216,19 @@ def operating_points(
 ) -> None:
     """How poles, zeros, gains and the limits move with header height (nonlinear model)."""
     from hhc.analysis.operating_points import operating_point_study
+    from hhc.output import StagedOutput
     from hhc.plotting.limits import save_figure
     from hhc.plotting.operating_points import plot_operating_points
 
     params = _machine(machine)
-    study = operating_point_study(_heights(heights), params)
-    rows = study.to_rows()
-    out.mkdir(parents=True, exist_ok=True)
-    figures = save_figure(plot_operating_points(study), out, "operating_points")
+    wanted = _heights(heights)
+    with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
+        study = operating_point_study(wanted, params)
+        rows = study.to_rows()
+        figures = stage.final(
+            save_figure(plot_operating_points(study), stage.dir, "operating_points")
+        )
+        stage.commit()
     if json_out:
         _print_json({"rows": rows, "figures": [str(p) for p in figures]})
         return

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -11,6 +12,7 @@ from hhc.cli.common import (
     DESIGNS,
     MachineOption,
     PlantChoice,
+    _controller_names,
     _machine,
     _progress,
     console,
@@ -76,11 +78,12 @@ def report(
     ] = Path("hhc-out/report"),
 ) -> None:
     """The study report: machine, limits, the paper's experiments, controllers, ground speed, what-ifs (one HTML file)."""
+    from hhc.output import StagedOutput
     from hhc.report import DEFAULT_SWEEPS, ReportPlan, run_report, write_report
     from hhc.scenarios import parse_override
     from hhc.studies.ground_speed import parse_budget
 
-    names = tuple(n.strip() for n in controllers.split(",") if n.strip())
+    names = tuple(_controller_names(controllers))
     plan = ReportPlan(
         params=_machine(machine),
         plant=plant.value,
@@ -93,18 +96,26 @@ def report(
         sweeps=tuple(sweep or DEFAULT_SWEEPS),
         workers=workers,
     )
-    with _progress(console.is_terminal) as progress:
+    stage = StagedOutput(out)  # checked before computing; replaced only when whole
+    with stage, _progress(console.is_terminal) as progress:
         task = progress.add_task("report", total=None)
         result = run_report(
             plan,
-            out,
+            stage.dir,
             progress=lambda what, done, of: progress.update(
                 task, description=f"report: {what}", completed=done, total=of
             ),
         )
+        # the sweep tables are read from where they will be once committed
+        result.sweeps[:] = [
+            replace(r, csv_path=stage.moved(r.csv_path), parquet_path=stage.moved(r.parquet_path))
+            for r in result.sweeps
+        ]
         progress.update(task, description="report: figures and HTML")
-        files = write_report(result, out)
+        files = write_report(result, stage.dir)
+        stage.commit()
+    html_path, json_path = stage.moved(files.html), stage.moved(files.json)
     console.print(result.binding.statement())
     console.print(
-        f"report: {files.html} ({len(files.figures)} figures embedded; numbers in {files.json})"
+        f"report: {html_path} ({len(files.figures)} figures embedded; numbers in {json_path})"
     )

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 from rich import box
 from rich.table import Table
@@ -45,6 +45,7 @@ def simulate(
     json_out: JsonOption = False,
 ) -> None:
     """Run a closed-loop scenario with the exact delay (Figs. 7, 9, 15; field runs)."""
+    from hhc.output import StagedOutput, check_out_dir, flag_nonfinite, write_json
     from hhc.plotting.limits import save_figure
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
@@ -54,8 +55,12 @@ def simulate(
         **dict(parse_override(s) for s in (set_ or [])),
     }
     spec, source = load_scenario(scenario, overrides)
+    if out is not None:
+        check_out_dir(out)  # before computing: writable, not a file, room
     total_steps = sum(
-        s.duration_s / s.dt_s if s.experiment == "time" else len(s.sweep.frequencies_hz) * 3e4
+        s.duration_s / s.dt_s
+        if s.experiment == "time" or s.sweep is None
+        else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
     )
     show = not json_out and console.is_terminal and total_steps > 5e6
@@ -67,28 +72,42 @@ def simulate(
 
         result = run_scenario(spec, source, progress=tick, overrides=overrides)
     summary = result.to_dict()
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        files = []
-        for case in result.cases:
-            df = (
-                case.result.to_dataframe() if case.result is not None else case.sweep.to_dataframe()
-            )
-            path = out / f"{case.name}.csv"
-            df.to_csv(path, index=False)
-            df.to_parquet(out / f"{case.name}.parquet", index=False)
-            files += [str(path), str(out / f"{case.name}.parquet")]
-        files += [str(p) for p in save_figure(scenario_figure(result), out, spec.name)]
-        summary["files"] = files
-        (out / "summary.json").write_text(
-            json.dumps(summary, indent=2, allow_nan=False), encoding="utf-8"
-        )
+    for case_summary in summary["cases"]:
+        flag_nonfinite(case_summary)  # a metric that is not finite: the run diverged
+    diverged = [c for c in summary["cases"] if c.get("diverged")]
+    written: list[str] = []
+    if out is not None and not diverged:
+        with StagedOutput(out) as stage:  # the previous files stay until all are written
+            files = []
+            for case in result.cases:
+                series = case.result if case.result is not None else case.sweep
+                assert series is not None  # a case holds its time run or its sine sweep
+                df = series.to_dataframe()
+                path = stage.dir / f"{case.name}.csv"
+                df.to_csv(path, index=False)
+                df.to_parquet(stage.dir / f"{case.name}.parquet", index=False)
+                files += [path, stage.dir / f"{case.name}.parquet"]
+            files += save_figure(scenario_figure(result), stage.dir, spec.name)
+            written = [str(p) for p in stage.final(files)]
+            summary["files"] = written
+            write_json(stage.dir / "summary.json", summary)
+            stage.commit()
     if json_out:
         _print_json(summary)
-        return
-    _print_simulation_table(summary, spec)
-    if out is not None:
-        console.print(f"wrote {len(summary['files'])} files to {out}")
+    else:
+        _print_simulation_table(summary, spec)
+        if written:
+            console.print(f"wrote {len(written)} files to {out}")
+    if out is not None and diverged:
+        first = diverged[0]
+        at = first.get("diverged_at_s")
+        typer.echo(
+            f"hhc: not written: case {first['name']} DIVERGED"
+            + (f" at {at:.3f} s" if at is not None else "")
+            + f"; {out} keeps its previous files",
+            err=True,
+        )
+        raise typer.Exit(1)
 
 
 def _print_simulation_table(summary: dict[str, Any], spec) -> None:
@@ -105,8 +124,25 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             case["linear_phase_deg"],
             strict=False,
         ):
-            table.add_row(*(f"{v:.3f}" if i == 0 else f"{v:.2f}" for i, v in enumerate(row)))
+            table.add_row(
+                *(
+                    "DIVERGED"
+                    if v is None or not np.isfinite(v)
+                    else f"{v:.3f}"
+                    if i == 0
+                    else f"{v:.2f}"
+                    for i, v in enumerate(row)
+                )
+            )
         console.print(table)
+        if case.get("diverged"):
+            at = case.get("diverged_at_s")
+            console.print(
+                "DIVERGED"
+                + (f" at {at:.2f} s" if at is not None else "")
+                + ": the closed loop went unstable in the sine sweep; no gain or phase to compare"
+            )
+            return
         console.print(
             f"max |gain error| {case['max_gain_error_db']:.3f} dB, "
             f"max |phase error| {case['max_phase_error_deg']:.2f} deg"
@@ -124,17 +160,29 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
     ]
     for head in heads:
         table.add_column(
-            head, justify="left" if head in ("case", "status") else "right", no_wrap=head == "case"
+            head,
+            justify="left" if head in ("case", "status") else "right",
+            no_wrap=head in ("case", "status"),
         )
+
+    def num(x: Any, scale: float, fmt: str) -> str:
+        return "-" if x is None or not np.isfinite(x) else format(scale * x, fmt)
+
     for c in summary["cases"]:
-        status = f"DIVERGED at {c['diverged_at_s']:.2f} s" if c["diverged"] else "ok"
+        at = c.get("diverged_at_s")
+        status = (
+            ("DIVERGED" + (f" at {at:.2f} s" if at is not None else "")) if c["diverged"] else "ok"
+        )
+        if c["diverged"]:  # the metrics of a truncated, blown-up run mean nothing
+            table.add_row(c["name"], "-", "-", "-", "-", "-", status)
+            continue
         table.add_row(
             c["name"],
-            f"{100 * c['rms_error_m']:.2f}",
-            f"{100 * c['max_error_m']:.2f}",
-            f"{100 * c['share_outside_band']:.1f} %",
+            num(c["rms_error_m"], 100, ".2f"),
+            num(c["max_error_m"], 100, ".2f"),
+            num(c["share_outside_band"], 100, ".1f") + " %",
             str(c["strikes"]),
-            f"{1000 * c['peak_cylinder_velocity_m_s']:.1f}",
+            num(c["peak_cylinder_velocity_m_s"], 1000, ".1f"),
             status,
         )
     console.print(table)

@@ -1,4 +1,4 @@
-"""Where a sweep keeps its rows (issue 12): one lock, one fingerprint, rows made durable.
+"""Where a sweep keeps its rows: one lock, one fingerprint, rows made durable.
 
 A sweep's table ``DIR/<name>.csv`` is appended row by row while it runs, so that a kill
 loses at most the points in flight. Three things keep a resumed table honest:
@@ -86,8 +86,8 @@ def fingerprint(
         "scenario": _sha256(_canonical(scenario_dump)),
     }
     files = dict(extra_files or {})
-    for path in sorted(set(_csv_terrain_paths(scenario_dump))):
-        files.setdefault(f"terrain file {path}", Path(path))
+    for csv_path in sorted(set(_csv_terrain_paths(scenario_dump))):
+        files.setdefault(f"terrain file {csv_path}", Path(csv_path))
     for label, path in sorted(files.items()):
         try:
             parts[label] = _sha256(Path(path).read_bytes())
