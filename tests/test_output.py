@@ -1,4 +1,4 @@
-"""Checked, atomic output (issue 12): a failed run leaves the previous output byte for byte."""
+"""Checked, atomic output: a failed run leaves the previous output byte for byte."""
 
 from __future__ import annotations
 

@@ -25,7 +25,7 @@ import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -174,6 +174,10 @@ class StagedOutput:
             raise RuntimeError("StagedOutput used outside its with-block")
         return self._dir
 
+    @overload
+    def moved(self, path: str | Path) -> Path: ...
+    @overload
+    def moved(self, path: None) -> None: ...
     def moved(self, path: str | Path | None) -> Path | None:
         """Where one file written under :attr:`dir` is after the commit (None stays None)."""
         if path is None:

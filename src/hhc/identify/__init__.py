@@ -34,7 +34,7 @@ from hhc.identify.plant import (
 )
 from hhc.identify.signals import MultisineDesign, PulseDesign, multisine_program, pulse_program
 from hhc.identify.valve import ValveFit, fit_valve
-from hhc.params.identified import PLANT_PARAMETER_NAMES, IdentifiedPlant
+from hhc.params.identified import PLANT_PARAMETER_NAMES, IdentifiedMode, IdentifiedPlant
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -75,8 +75,8 @@ class Identification:
         idx = [list(PLANT_PARAMETER_NAMES).index(n) for n in PLANT_PARAMETER_NAMES]
         cov = pf.cov[: len(idx), : len(idx)]
         return IdentifiedPlant(
-            poles=pf.modes("pole"),
-            zeros=pf.modes("zero"),
+            poles=[IdentifiedMode.model_validate(m) for m in pf.modes("pole")],
+            zeros=[IdentifiedMode.model_validate(m) for m in pf.modes("zero")],
             hf_gain=pf.value("hf_gain"),
             hf_gain_interval=pf.interval("hf_gain"),
             delay_s=vf.delay_s,

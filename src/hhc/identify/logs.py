@@ -253,6 +253,8 @@ def _read_can(path: Path, source: str, dbc: Path | None, wanted: list[str]):
         db = cantools.database.load_file(str(dbc))
     except Exception as err:
         raise InputError(f"DBC file '{dbc}': not readable ({type(err).__name__}: {err})") from None
+    if not isinstance(db, cantools.database.can.Database):
+        raise InputError(f"DBC file '{dbc}': a diagnostics database; expected CAN messages")
     series: dict[str, tuple[list[float], list[float]]] = {}
     units: dict[str, str] = {}
     for msg in db.messages:
@@ -262,10 +264,16 @@ def _read_can(path: Path, source: str, dbc: Path | None, wanted: list[str]):
         with can.LogReader(str(path)) as reader:
             for m in reader:
                 try:
-                    decoded = db.decode_message(m.arbitration_id, m.data, decode_choices=False)
+                    decoded = db.decode_message(
+                        m.arbitration_id, bytes(m.data), decode_choices=False
+                    )
                 except (KeyError, ValueError):
                     continue  # frames the DBC does not describe, or malformed
+                if not isinstance(decoded, dict):
+                    continue  # a container frame: hhc's logs carry plain signals
                 for key, value in decoded.items():
+                    if not isinstance(value, (int, float)):
+                        continue  # decode_choices=False gives numbers; nothing else is a reading
                     ts, vs = series.setdefault(key, ([], []))
                     ts.append(float(m.timestamp))
                     vs.append(float(value))
@@ -275,10 +283,10 @@ def _read_can(path: Path, source: str, dbc: Path | None, wanted: list[str]):
         raise InputError(f"{source}: not a readable CAN log ({type(err).__name__})") from None
     found = {}
     for name in wanted:
-        key = _find(series, name)
-        if key is not None:
-            ts, vs = series[key]
-            found[name] = (np.asarray(ts), np.asarray(vs), units.get(key, ""))
+        signal = _find(series, name)
+        if signal is not None:
+            ts, vs = series[signal]
+            found[name] = (np.asarray(ts), np.asarray(vs), units.get(signal, ""))
     return _series_to_columns(source, found, wanted)
 
 

@@ -7,7 +7,7 @@ structure of Eq. (20), cylinder velocity (m/s) -> header height (m), with the nu
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import control
 import numpy as np
@@ -44,7 +44,7 @@ def identified_plant(section: IdentifiedPlant) -> control.TransferFunction:
     )
 
 
-def plant_from_vector(theta: Sequence[float]) -> control.TransferFunction:
+def plant_from_vector(theta: Iterable[float]) -> control.TransferFunction:
     """P(s) from the vector of :data:`hhc.params.identified.PLANT_PARAMETER_NAMES`."""
     k, fp1, zp1, fp2, zp2, fz1, zz1, fz2, zz2 = (float(x) for x in theta)
     return _tf(k, [(fp1, zp1), (fp2, zp2)], [(fz1, zz1), (fz2, zz2)], "identified")

@@ -171,7 +171,7 @@ class MachineParams(BaseModel):
 
     # --- a plant given by test data (``hhc identify``) ---------------------------------
     identified: IdentifiedPlant | None = Field(
-        None,
+        default=None,
         description="the plant, valve and delay identified from test logs (hhc identify); "
         "when present it is the machine's plant in place of Eq. (20)",
     )
