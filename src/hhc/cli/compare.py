@@ -12,10 +12,12 @@ from rich.table import Table
 from hhc.cli.common import (
     DESIGNS,
     JsonOption,
+    MachineOption,
     _controller_names,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -58,6 +60,7 @@ def compare(
             "--out", help="Directory for the comparison figures and JSON.", file_okay=False
         ),
     ] = Path("hhc-out/compare"),
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
@@ -67,7 +70,10 @@ def compare(
     from hhc.studies.compare import compare_controllers
     from hhc.studies.ground_speed import parse_budget
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     names = _controller_names(controllers)
     check_out_dir(out)  # before computing: writable, not a file, room
