@@ -1,4 +1,4 @@
-"""Reading users' files (issue 12): UTF-8 text and CSV rows with their real line numbers.
+"""Reading users' files: UTF-8 text and CSV rows with their real line numbers.
 
 Every reader of hhc (machine files, scenarios, sweep files, terrain CSVs, sweep tables,
 logs) goes through these, so each refuses the same way:
