@@ -81,6 +81,12 @@ def _coefficients(
     return 2.0 / n * (ph @ (x - x.mean()))
 
 
+def _smooth(v: np.ndarray, half: int = 6) -> np.ndarray:
+    """Running median over +-``half`` harmonics."""
+    n = v.size
+    return np.array([np.median(v[max(0, i - half) : i + half + 1]) for i in range(n)])
+
+
 def frequency_response(
     log: TidyLog, period_s: float, f_max_hz: float = 8.0, holdout: float = 0.25
 ) -> FrequencyResponse:
@@ -142,8 +148,14 @@ def frequency_response(
     excited = (snr_u > 3 * _SNR_MIN) & (snr_y > _SNR_MIN)
     excited &= level > 0.1 * np.percentile(level[excited], 75) if excited.any() else excited
     g = ym / np.where(um == 0, 1, um)
+    # the noise spectra are smooth (sensor noise, quantisation): a running median over the
+    # neighbouring tones estimates them far better than each tone's own few periods, and
+    # noisy weights would cost the fit efficiency
+    # (the height noise reaches the stroke through the controller: their noise correlates)
+    vy_s, vu_s = _smooth(vy), _smooth(vu)
+    c_s = _smooth(cyu.real) + 1j * _smooth(cyu.imag)
     var_g = np.abs(g) ** 2 * (
-        vy / np.abs(ym) ** 2 + vu / np.abs(um) ** 2 - 2 * np.real(cyu / (ym * np.conj(um)))
+        vy_s / np.abs(ym) ** 2 + vu_s / np.abs(um) ** 2 - 2 * np.real(c_s / (ym * np.conj(um)))
     )
     std = np.sqrt(np.maximum(var_g, 1e-30))
     for lo, hi in BANDS_HZ:

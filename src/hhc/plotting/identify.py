@@ -109,6 +109,8 @@ def flow_curve_figure(result: Any) -> Figure:
 
 def write_identify_figures(result: Any, out: Path) -> list[Path]:
     """Write the three figures (PNG and SVG) into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
     for fig, stem in (
         (bode_figure(result), "identify-bode"),

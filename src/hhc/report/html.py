@@ -192,9 +192,9 @@ def _identified_section(params: MachineParams, limits: dict[str, Any]) -> str:
     return (
         "<h3 id='identified'>Identified from test logs</h3>"
         + _p(
-            f"This machine was identified by <code>hhc identify</code> from the pulse test "
-            f"<code>{html.escape(ident.pulse_log)}</code> and the closed-loop multisine test "
-            f"<code>{html.escape(ident.closed_loop_log)}</code> (period {ident.period_s:g} s). "
+            f"This machine was identified by hhc identify from the pulse test "
+            f"{ident.pulse_log} and the closed-loop multisine test "
+            f"{ident.closed_loop_log} (period {ident.period_s:g} s). "
             "Its plant is the identified one wherever the paper's Eq. (20) would be used; its "
             "physical parameters below are the paper's defaults and are not used by that plant. "
             f"Fit on held-back data: NRMSE {ident.fit_nrmse:.3f} (height, closed-loop test), "
