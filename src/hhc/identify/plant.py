@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import control
 import numpy as np
 from scipy import optimize, signal
 
@@ -309,21 +308,6 @@ class PlantFit:
 
     def response(self, f_hz: np.ndarray) -> np.ndarray:
         return _model(self.theta, np.asarray(f_hz, dtype=float))
-
-
-def plant_from_modes(
-    hf_gain: float, poles: list[tuple[float, float]], zeros: list[tuple[float, float]]
-) -> control.TransferFunction:
-    """P(s) = hf_gain prod(zero quadratics) / (s prod(pole quadratics)), (wn_hz, zeta) pairs."""
-    num = np.array([float(hf_gain)])
-    for f, z in zeros:
-        w = 2 * np.pi * f
-        num = np.polymul(num, [1.0, 2 * z * w, w * w])
-    den = np.array([1.0, 0.0])
-    for f, z in poles:
-        w = 2 * np.pi * f
-        den = np.polymul(den, [1.0, 2 * z * w, w * w])
-    return control.tf(num, den, inputs="l_c_dot", outputs="h", name="identified")
 
 
 def _sort_pairs(theta: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@
   it: on the height reference below ``split_hz`` and added to the valve command from
   ``split_hz`` to ``f_max_hz``. All tones are harmonics of 1 / ``period_s``, so that the
   response to them is periodic too: averaging over the periods keeps only what the known
-  excitation caused (the identification's instrument, :mod:`hhc.identify.fit`).
+  excitation caused (the identification's instrument, :func:`hhc.identify.plant.frequency_response`).
 
 Both programs are written in the logger's own command unit (e.g. valve current in A or a
 normalised command), and a seeded random phase makes the multisine's crest factor low.
