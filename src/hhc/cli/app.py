@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from hhc.cli import compare, identify, limits, model, report, simulate, sweep
+from hhc.cli import show as show_cmd
 
 app = typer.Typer(
     name="hhc",
@@ -21,6 +22,7 @@ app.command()(model.linearize)
 app.command()(model.calibrate)
 app.command("operating-points")(model.operating_points)
 app.command()(simulate.simulate)
+app.command()(show_cmd.show)
 app.command()(compare.compare)
 app.command()(report.report)
 sweep.register(app)

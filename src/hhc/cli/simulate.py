@@ -49,6 +49,7 @@ def simulate(
     from hhc.plotting.limits import save_figure
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
+    from hhc.scenarios.describe import describe_case, setup
 
     overrides = {
         **machine_overrides(machine),
@@ -72,8 +73,19 @@ def simulate(
 
         result = run_scenario(spec, source, progress=tick, overrides=overrides)
     summary = result.to_dict()
+    specs = dict(spec.case_specs(source, overrides))
     for case_summary in summary["cases"]:
         flag_nonfinite(case_summary)  # a metric that is not finite: the run diverged
+        # words and keys from the case as resolved (file, case, every --set), never stale
+        case_spec = specs[case_summary["name"]]
+        case_summary["description"] = describe_case(case_spec, case_summary.get("delay_s"))
+        case_summary["setup"] = setup(case_spec, case_summary.get("delay_s"))
+    summary["description"] = (
+        spec.description
+        if not overrides
+        else " | ".join(c["description"] for c in summary["cases"])
+    )
+    summary["overrides"] = {k: v for k, v in overrides.items()}
     diverged = [c for c in summary["cases"] if c.get("diverged")]
     written: list[str] = []
     if out is not None and not diverged:
@@ -111,7 +123,10 @@ def simulate(
 
 
 def _print_simulation_table(summary: dict[str, Any], spec) -> None:
-    table = Table(title=f"{spec.name} v{spec.version}: {spec.description}", box=box.SIMPLE_HEAD)
+    title = (
+        summary["description"] if len(summary["cases"]) > 1 else summary["cases"][0]["description"]
+    )
+    table = Table(title=f"{spec.name} v{spec.version}: {title}", box=box.SIMPLE_HEAD)
     if spec.experiment == "sine-sweep":
         for col in ("f (Hz)", "sim (dB)", "linear (dB)", "sim (deg)", "linear (deg)"):
             table.add_column(col, justify="right")
@@ -186,3 +201,6 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             status,
         )
     console.print(table)
+    if len(summary["cases"]) > 1:
+        for c in summary["cases"]:
+            console.print(f"{c['name']}: {c['description']}")

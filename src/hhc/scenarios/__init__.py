@@ -73,6 +73,38 @@ def _read(name_or_path: str) -> tuple[str, str]:
     )
 
 
+def _anchor_csv_paths(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """``data`` with every relative CSV terrain path made relative to ``folder``: in the
+    ``[terrain]`` table and in each case's ``set`` (a ``--set`` path stays relative to the
+    working directory, where the user typed it)."""
+
+    def anchor(path: Any) -> Any:
+        if isinstance(path, str) and path and not Path(path).is_absolute():
+            return str(folder / path)
+        return path
+
+    out = dict(data)
+    terrain = out.get("terrain")
+    if isinstance(terrain, dict) and terrain.get("kind") == "csv" and "path" in terrain:
+        out["terrain"] = {**terrain, "path": anchor(terrain["path"])}
+    cases = out.get("cases")
+    if isinstance(cases, list):
+        fixed = []
+        for case in cases:
+            keys = case.get("set") if isinstance(case, dict) else None
+            if isinstance(keys, dict):
+                keys = dict(keys)
+                if "terrain.path" in keys:
+                    keys["terrain.path"] = anchor(keys["terrain.path"])
+                t = keys.get("terrain")
+                if isinstance(t, dict) and t.get("kind") == "csv" and "path" in t:
+                    keys["terrain"] = {**t, "path": anchor(t["path"])}
+                case = {**case, "set": keys}
+            fixed.append(case)
+        out["cases"] = fixed
+    return out
+
+
 def load_scenario(
     name_or_path: str, overrides: dict[str, Any] | None = None
 ) -> tuple[Scenario, str]:
@@ -82,6 +114,9 @@ def load_scenario(
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"{source}: not valid TOML ({err})") from None
+    path = Path(name_or_path)
+    if source.startswith("scenario file"):  # a CSV a scenario file names sits beside it
+        data = _anchor_csv_paths(data, path.parent)
     if overrides:
         data = apply_overrides(data, overrides, f"{source} --set")
     return parse_scenario(data, source), source

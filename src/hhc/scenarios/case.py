@@ -380,6 +380,13 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
         header_only=t.header_only,
         start_m=t.start_m,
     )
+    terrain = _terrain(spec.terrain)
+    if spec.terrain.kind == "csv" and isinstance(terrain, tr.SampledTerrain):
+        from hhc.terrain.measured import check_within_profile
+
+        check_within_profile(
+            terrain, t.start_m, t.speed_m_s, spec.duration_s, spec.terrain.beyond_end, source
+        )
     case = Case(
         name,
         spec,
@@ -390,7 +397,7 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
         actuator,
         sensor,
         step,
-        _terrain(spec.terrain),
+        terrain,
         travel,
         design,
         basis,

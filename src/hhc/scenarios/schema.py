@@ -11,10 +11,19 @@ version, never a silent edit.
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
 from hhc.errors import InputError
 
@@ -198,9 +207,14 @@ class CsvTerrain(_Spec):
     """A measured profile: CSV with distance and elevation columns (units in the header)."""
 
     kind: Literal["csv"]
-    path: str
+    path: str = Field(description="the CSV file; a relative path is relative to the scenario file")
     distance_unit: str | None = None
     elevation_unit: str | None = None
+    beyond_end: Literal["error", "hold"] = Field(
+        "error",
+        description="a run whose header would pass the profile's last distance is an error, "
+        "or 'hold': the last elevation is held beyond it",
+    )
 
 
 TerrainSpec = Annotated[
@@ -246,14 +260,25 @@ class ScenarioCase(_Spec):
     set: dict[str, Any] = Field(default_factory=dict)
 
 
+#: The value of ``duration_s`` that drives a CSV terrain to its end.
+PROFILE = "profile"
+
+
 class Scenario(_Spec):
     """One validated scenario (see the module docstring)."""
+
+    #: whether ``duration_s`` came from ``duration_s = "profile"`` (kept for the cases)
+    _duration_from_profile: bool = PrivateAttr(default=False)
 
     name: str = Field(min_length=1)
     version: int = Field(ge=1)
     description: str = ""
     experiment: Literal["time", "sine-sweep"] = "time"
-    duration_s: PositiveFloat = 60.0
+    duration_s: PositiveFloat = Field(
+        60.0,
+        description='run length, s; "profile" in the file: drive a CSV terrain to its end '
+        "(last distance - travel.start_m) / travel.speed_m_s",
+    )
     dt_s: PositiveFloat = 0.001
     band_m: PositiveFloat = 0.05
     machine: dict[str, Any] = Field(default_factory=dict)
@@ -287,6 +312,8 @@ class Scenario(_Spec):
         itself, under its own name, when it has none. ``overrides`` (``--set``) are applied
         after each case's own keys, so the command line wins."""
         base = self.model_dump(exclude={"cases"})
+        if self._duration_from_profile:  # each case drives its own profile at its own speed
+            base["duration_s"] = PROFILE
         if not self.cases:
             if not overrides:
                 return [(self.name, self)]
@@ -351,14 +378,53 @@ _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv
 
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
+    from_profile = data.get("duration_s") == PROFILE
+    if from_profile:
+        data = {**data, "duration_s": _profile_duration(data, source)}
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
+    scenario._duration_from_profile = from_profile
     from hhc.resources import check_scenario_size
 
     check_scenario_size(scenario, source)  # steps and samples, before anything is allocated
     return scenario
+
+
+def _profile_duration(data: dict[str, Any], source: str) -> float:
+    """The run length that drives the header over a CSV terrain to its last distance, s."""
+    try:  # the rest of the scenario first: terrain, travel and step as validated
+        trial = Scenario.model_validate({**data, "duration_s": 1.0})
+    except ValidationError as err:
+        raise InputError(validation_message(err, source)) from None
+    terrain, travel = trial.terrain, trial.travel
+    if not isinstance(terrain, CsvTerrain):
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' with terrain.kind = {terrain.kind!r}: "
+            "expected a CSV terrain (terrain.kind = 'csv') to take the length from, or a "
+            "duration in s"
+        )
+    if travel.speed_m_s <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' at travel.speed_m_s = "
+            f"{travel.speed_m_s:g}: expected a speed > 0 m/s to drive the profile"
+        )
+    from hhc.terrain.measured import read_terrain_csv
+
+    profile = read_terrain_csv(
+        terrain.path, distance_unit=terrain.distance_unit, elevation_unit=terrain.elevation_unit
+    )
+    end_m = float(profile.distance_m[-1])
+    length_m = end_m - travel.start_m
+    if length_m <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile': the profile ends at {end_m:g} m, before "
+            f"travel.start_m = {travel.start_m:g} m; expected a start inside the profile"
+        )
+    # whole steps that keep the header on the profile (1e-9: 300 m at 3 m/s is 100 s)
+    steps = math.floor(length_m / travel.speed_m_s / trial.dt_s + 1e-9)
+    return steps * trial.dt_s
 
 
 def parse_override(text: str) -> tuple[str, Any]:

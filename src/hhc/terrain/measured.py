@@ -20,7 +20,7 @@ from hhc.io import csv_rows, read_text
 from hhc.resources import check_terrain_samples
 from hhc.terrain.profiles import SampledTerrain
 
-__all__ = ["read_terrain_csv", "LENGTH_UNITS_M"]
+__all__ = ["read_terrain_csv", "check_within_profile", "LENGTH_UNITS_M"]
 
 #: Largest elevation a profile may hold, m (above Everest: a survey in any datum fits; 1e300
 #: is a broken file, and would overflow the run).
@@ -119,3 +119,31 @@ def read_terrain_csv(
                 f"{z[k] * scale_z:.3g} m; expected a height within +-{MAX_ELEVATION_M:g} m"
             )
     return SampledTerrain(d * scale_d, z * scale_z, name=label)
+
+
+def check_within_profile(
+    profile: SampledTerrain,
+    start_m: float,
+    speed_m_s: float,
+    duration_s: float,
+    beyond_end: str,
+    source: str,
+) -> None:
+    """Refuse a run whose header tip would pass the last distance of a measured profile.
+
+    Beyond its end a profile says nothing about the ground; holding the last elevation
+    there silently under-states the error (a 300 m field driven for 540 m). The user chooses
+    to hold it with ``beyond_end = "hold"``; a run of ``duration_s = "profile"`` ends there.
+    """
+    end_m = float(profile.distance_m[-1])
+    reach_m = start_m + speed_m_s * duration_s
+    # half a millimetre: the run's last step may land a rounding error past the end
+    if beyond_end == "hold" or reach_m <= end_m + 5e-4:
+        return
+    raise InputError(
+        f"{source}: the header would reach {reach_m:g} m (travel.start_m + travel.speed_m_s * "
+        f"duration_s = {start_m:g} + {speed_m_s:g} * {duration_s:g}) but {profile.name} ends at "
+        f"{end_m:g} m; expected duration_s <= {(end_m - start_m) / speed_m_s:.6g} s at this "
+        'speed: set duration_s = "profile" to drive it to its end, or terrain.beyond_end = '
+        '"hold" to hold its last elevation'
+    )
