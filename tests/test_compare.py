@@ -66,9 +66,3 @@ def test_compare_bad_input(capsys, tmp_path):
         capsys, "compare", "paper-blocks", "--budget", "0.05:7", "--out", str(tmp_path / "x")
     )
     assert code == 2 and "budget" in err
-
-
-def test_the_cli_default_controllers_are_the_designs():
-    from hhc.cli.app import DESIGNS
-
-    assert DESIGNS == DESIGN_NAMES

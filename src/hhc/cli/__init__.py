@@ -11,6 +11,7 @@ import sys
 import typer
 
 from hhc.cli.app import app
+from hhc.cli.common import refresh_help
 from hhc.errors import InputError
 
 __all__ = ["app", "main"]
@@ -19,6 +20,7 @@ __all__ = ["app", "main"]
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``hhc`` console script."""
     command = typer.main.get_command(app)
+    refresh_help(command)
     if argv is None:
         argv = sys.argv[1:]
     if not argv:

@@ -10,13 +10,32 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
+from hhc.controllers.registry import describe_designs, design_names
 from hhc.params import MachineParams, load_machine
 
 console = Console()
 
-#: The designs of :data:`hhc.controllers.design.DESIGN_NAMES`, spelled out so that the CLI
-#: starts without importing the controllers (tests/test_compare.py checks they agree).
-DESIGNS = ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")
+#: The designs of the registry (:mod:`hhc.controllers.registry` imports nothing heavy).
+DESIGNS = design_names()
+
+
+def designs_help(prefix: str = "Comma-separated designs") -> str:
+    """The help of a ``--controllers`` option: every design with its registry defaults."""
+    return f"{prefix}: " + "; ".join(f"{name}: {text}" for name, text in describe_designs()) + "."
+
+
+def refresh_help(command: Any) -> None:
+    """Set the ``--controllers`` help of every command from the registry as it is now
+    (the typer declarations are read once, at import)."""
+    for name, sub in getattr(command, "commands", {}).items():
+        for param in sub.params:
+            if param.name == "controllers":
+                prefix = (
+                    "Also analyse these designs (comma-separated) with the machine's delay"
+                    if name == "limits"
+                    else "Comma-separated designs"
+                )
+                param.help = designs_help(prefix)
 
 
 class PlantChoice(str, Enum):

@@ -1,14 +1,7 @@
-"""The controllers hhc compares, designed for a plant and a delay (issue 5).
+"""The controllers hhc compares, designed for a plant and a delay.
 
-| name | feedback | preview |
-|---|---|---|
-| ``pi-eq30`` | PI of Eq. (30) | - |
-| ``pi-tuned`` | PI tuned for the widest -3 dB sensitivity band, Ms <= 2, delay margin >= 0.1 s | - |
-| ``smith`` | Smith predictor around a PI tuned for Ms <= 2 | - |
-| ``lqg`` | sampled LQG on the delay-augmented plant (ref. [3]) | - |
-| ``skyhook`` | PI on the height error plus damping on the header's absolute vertical velocity (an IMU), gains tuned like ``pi-tuned`` (ref. [4]) | - |
-| ``lookahead-sensor`` | PI of Eq. (30) | forward terrain sensor, feedforward through an approximate plant inverse |
-| ``lookahead-map`` | PI of Eq. (30) | terrain map through GNSS, same feedforward |
+The names, their factories (the ``*_design`` functions here) and their defaults are in
+:mod:`hhc.controllers.registry`; :func:`design_controller` makes a design by name.
 
 Through a scenario (:func:`hhc.scenarios.time_run.feedforward_series`) the look-ahead leads by
 the delay a commissioning test measured on the machine (:mod:`hhc.controllers.commissioning`)
@@ -27,6 +20,7 @@ z = e^{j omega Ts} with its zero-order hold), from which bandwidth, Ms and margi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -36,20 +30,14 @@ from hhc.analysis.tuning import grid_metrics, tune_pid
 from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
 from hhc.controllers.pid import PI_EQ30, PID
+from hhc.controllers.registry import design_entry, design_names
 from hhc.controllers.smith import smith_predictor, tune_smith
 from hhc.models.delayed import DelayedTF
 
 __all__ = ["DESIGN_NAMES", "Design", "design_controller", "LoopFigures"]
 
-DESIGN_NAMES = (
-    "pi-eq30",
-    "pi-tuned",
-    "smith",
-    "lqg",
-    "skyhook",
-    "lookahead-sensor",
-    "lookahead-map",
-)
+#: The design names of :data:`hhc.controllers.registry.DESIGNS`.
+DESIGN_NAMES = design_names()
 
 
 @dataclass(frozen=True)
@@ -156,67 +144,148 @@ def _sampled_loop_stable(design: Design, plant: control.TransferFunction, delay_
     return bool(np.all((mags < 1.0) | (np.abs(poles - 1.0) < 1e-6)))
 
 
-def design_controller(
-    name: str,
+def pi_eq30_design(plant: control.TransferFunction, delay_s: float, **_: Any) -> Design:
+    """The PI of Eq. (30), whatever the plant."""
+    return Design("pi-eq30", "PI of Eq. (30)", pid=PI_EQ30)
+
+
+def pi_tuned_design(
     plant: control.TransferFunction,
     delay_s: float,
-    period_s: float = 0.01,
-    preview: TerrainSensor | TerrainMap | None = None,
-    ms_max: float = 2.0,
+    *,
+    ms_max: float,
+    delay_margin_min_s: float,
+    rejection_frequency_hz: float,
+    rejection_max_db: float,
+    **_: Any,
 ) -> Design:
-    """Design ``name`` (one of :data:`DESIGN_NAMES`) for ``plant`` (cylinder velocity ->
-    height) with the transport delay ``delay_s``; sampled designs run at ``period_s``."""
-    if name not in DESIGN_NAMES:
-        raise ValueError(f"controller = {name!r}: expected one of {', '.join(DESIGN_NAMES)}")
-    act = DelayedTF(control.tf([1.0], [1.0]), delay_s)
-    if name == "pi-eq30":
-        return Design(name, "PI of Eq. (30)", pid=PI_EQ30)
-    if name == "pi-tuned":
-        tuned = tune_pid(plant, act, "PI", ms_max=ms_max)
-        return Design(
-            name,
-            f"PI tuned: kp {tuned.controller.kp:.4g}, ki {tuned.controller.ki:.3g}",
-            pid=tuned.controller,
-        )
-    if name == "smith":
-        pi = tune_smith(plant, delay_s, ms_max=ms_max)
-        sp = smith_predictor(plant, pi, delay_s, period_s)
-        return Design(
-            name, f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}", statespace=sp
-        )
-    if name == "lqg":
-        d = lqg_delayed(plant, delay_s, period_s)
-        return Design(name, "sampled LQG, delay-augmented Kalman filter", statespace=d.controller)
-    if name == "skyhook":
-        tuned = tune_pid(plant, act, "PID", ms_max=ms_max).controller
-        # forward-Euler integrator x+ = x + Ts e; u = ki x + kp e - kd w
-        ss = control.ss(
-            [[1.0]],
-            [[period_s, 0.0]],
-            [[tuned.ki]],
-            [[tuned.kp, -tuned.kd]],
-            dt=period_s,
-            inputs=["e", "w_abs"],
-            outputs="l_c_dot_cmd",
-            name="skyhook",
-        )
-        return Design(
-            name,
-            f"skyhook: kp {tuned.kp:.4g}, ki {tuned.ki:.3g}, sky damping {tuned.kd:.3g} s",
-            statespace=ss,
-        )
-    source = (
-        preview
-        if preview is not None
-        else (TerrainSensor() if name == "lookahead-sensor" else TerrainMap())
+    """PI with the widest -3 dB band under the registry's constraints (exact delay)."""
+    tuned = tune_pid(
+        plant,
+        _delay(delay_s),
+        "PI",
+        ms_max=ms_max,
+        delay_margin_min_s=delay_margin_min_s,
+        rejection_frequency_hz=rejection_frequency_hz,
+        rejection_max_db=rejection_max_db,
     )
-    if name == "lookahead-sensor" and not isinstance(source, TerrainSensor):
-        raise ValueError("lookahead-sensor needs a TerrainSensor preview")
-    if name == "lookahead-map" and not isinstance(source, TerrainMap):
-        raise ValueError("lookahead-map needs a TerrainMap preview")
+    return Design(
+        "pi-tuned",
+        f"PI tuned: kp {tuned.controller.kp:.4g}, ki {tuned.controller.ki:.3g}",
+        pid=tuned.controller,
+    )
+
+
+def smith_design(
+    plant: control.TransferFunction, delay_s: float, *, ms_max: float, period_s: float, **_: Any
+) -> Design:
+    """Smith predictor around a PI tuned for Ms <= ``ms_max`` on the exact Smith sensitivity."""
+    pi = tune_smith(plant, delay_s, ms_max=ms_max)
+    sp = smith_predictor(plant, pi, delay_s, period_s)
+    return Design(
+        "smith", f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}", statespace=sp
+    )
+
+
+def lqg_design(
+    plant: control.TransferFunction, delay_s: float, *, period_s: float, **_: Any
+) -> Design:
+    """Sampled LQG on the delay-augmented plant."""
+    d = lqg_delayed(plant, delay_s, period_s)
+    return Design("lqg", "sampled LQG, delay-augmented Kalman filter", statespace=d.controller)
+
+
+def skyhook_design(
+    plant: control.TransferFunction, delay_s: float, *, ms_max: float, period_s: float, **_: Any
+) -> Design:
+    """PI on the height error plus sky damping on the absolute tip velocity, tuned as a PID."""
+    tuned = tune_pid(plant, _delay(delay_s), "PID", ms_max=ms_max).controller
+    # forward-Euler integrator x+ = x + Ts e; u = ki x + kp e - kd w
+    ss = control.ss(
+        [[1.0]],
+        [[period_s, 0.0]],
+        [[tuned.ki]],
+        [[tuned.kp, -tuned.kd]],
+        dt=period_s,
+        inputs=["e", "w_abs"],
+        outputs="l_c_dot_cmd",
+        name="skyhook",
+    )
+    return Design(
+        "skyhook",
+        f"skyhook: kp {tuned.kp:.4g}, ki {tuned.ki:.3g}, sky damping {tuned.kd:.3g} s",
+        statespace=ss,
+    )
+
+
+def lookahead_design(
+    plant: control.TransferFunction,
+    delay_s: float,
+    *,
+    name: str,
+    preview: TerrainSensor | TerrainMap | None = None,
+    **_: Any,
+) -> Design:
+    """PI of Eq. (30) plus feedforward from the preview source (default: its defaults)."""
+    kind = design_entry(name).preview
+    source = (
+        preview if preview is not None else (TerrainSensor() if kind == "sensor" else TerrainMap())
+    )
+    if kind == "sensor" and not isinstance(source, TerrainSensor):
+        raise ValueError(f"{name} needs a TerrainSensor preview")
+    if kind == "map" and not isinstance(source, TerrainMap):
+        raise ValueError(f"{name} needs a TerrainMap preview")
     what = (
         f"sensor {source.lead_m:g} m ahead"
         if isinstance(source, TerrainSensor)
         else f"map {source.resolution_m:g} m grid"
     )
     return Design(name, f"PI of Eq. (30) + feedforward from a {what}", pid=PI_EQ30, preview=source)
+
+
+def _delay(delay_s: float) -> DelayedTF:
+    return DelayedTF(control.tf([1.0], [1.0]), delay_s)
+
+
+def design_controller(
+    name: str,
+    plant: control.TransferFunction,
+    delay_s: float,
+    period_s: float | None = None,
+    preview: TerrainSensor | TerrainMap | None = None,
+    ms_max: float | None = None,
+    **settings: Any,
+) -> Design:
+    """Design ``name`` (see :mod:`hhc.controllers.registry`) for ``plant`` with a delay.
+
+    Parameters
+    ----------
+    name : str
+        A design of :data:`hhc.controllers.registry.DESIGNS`.
+    plant : control.TransferFunction
+        Cylinder velocity (m/s) -> header height (m).
+    delay_s : float
+        Transport delay, s.
+    period_s, ms_max, **settings
+        Override the design's registry defaults (``period_s`` of the sampled designs,
+        ``ms_max`` of the tuned ones, ...); None keeps the default.
+    preview : TerrainSensor or TerrainMap, optional
+        The preview source of a ``lookahead-*`` design.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> d = design_controller("pi-eq30", hhc.published_plant(), 0.3)
+    >>> d.pid.kp, d.pid.ki
+    (0.1482, 0.018)
+    """
+    entry = design_entry(name)
+    given = {"period_s": period_s, "ms_max": ms_max, **settings}
+    unknown = sorted(k for k, v in given.items() if v is not None and k not in entry.defaults)
+    if unknown:
+        raise ValueError(
+            f"controller {name!r}: setting {unknown[0]!r} not known; expected one of "
+            f"{sorted(entry.defaults) or 'none'}"
+        )
+    values = {**entry.defaults, **{k: v for k, v in given.items() if v is not None}}
+    return entry.resolve()(plant, delay_s, name=name, preview=preview, **values)

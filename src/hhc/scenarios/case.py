@@ -39,13 +39,9 @@ __all__ = [
     "build_case",
     "build_cases",
     "scenario_case",
-    "DEFAULT_DESIGN_PERIOD_S",
 ]
 
 SimPlant = LinearPlant | NonlinearPlant
-
-#: Controller period of the sampled designs (Smith, LQG, skyhook) when the scenario sets none, s.
-DEFAULT_DESIGN_PERIOD_S = 0.01
 
 #: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
 #: map's noise, of the self-measured ground's height-sensor and accelerometer noise and of
@@ -278,13 +274,19 @@ def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
 def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
     c = spec.controller
     assert c.design is not None
+    settings = c.design_settings()
+    if c.ms_max is not None and "ms_max" not in settings:
+        raise InputError(
+            f"{source}: controller.ms_max = {c.ms_max!r}: design {c.design!r} is not tuned "
+            "for a peak sensitivity; expected no ms_max"
+        )
     try:
         design = design_controller(
             c.design,
             basis.tf,
             basis.delay_s,
-            c.period_s or DEFAULT_DESIGN_PERIOD_S,
             preview=_preview(c.design, c.preview, spec.sensor.seed),
+            **settings,
         )
     except (ValueError, RuntimeError) as err:
         raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None

@@ -14,9 +14,21 @@ import copy
 import tomllib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
+from hhc.controllers.design import Design
+from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.registry import design_entry
 from hhc.errors import InputError
+from hhc.sim.config import ControllerConfig
 
 __all__ = [
     "Scenario",
@@ -81,37 +93,49 @@ class SensorSpec(_Spec):
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
 
 
-class PreviewSpec(_Spec):
-    """Look-ahead preview sources (used by the ``lookahead-*`` designs)."""
+def _default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of the dataclass ``cls``: the one home of that default."""
+    return cls.__dataclass_fields__[name].default  # type: ignore[attr-defined]
 
-    lead_m: NonNegFloat = 3.0
-    sample_rate_hz: PositiveFloat = 50.0
-    noise_std_m: NonNegFloat = 0.01
-    outlier_rate: float = Field(0.05, ge=0, le=1)
-    outlier_height_m: NonNegFloat = 0.15
-    median_window: int = Field(7, ge=1)
-    map_resolution_m: PositiveFloat = 1.0
-    map_noise_std_m: NonNegFloat = 0.01
-    map_bias_m: float = Field(0.0, gt=-1, lt=1)
-    gnss_error_std_m: NonNegFloat = 0.05
-    gnss_correlation_s: PositiveFloat = 10.0
-    latency_s: NonNegFloat = 0.05
-    inverse: Literal["kinematic", "full"] = "full"
-    filter_s: PositiveFloat = 0.1
+
+class PreviewSpec(_Spec):
+    """Look-ahead preview sources (used by the ``lookahead-*`` designs). The defaults are
+    those of :class:`~hhc.controllers.lookahead.TerrainSensor`, ``TerrainMap``,
+    ``SelfMeasuredGround`` and :class:`~hhc.controllers.design.Design`, except that a
+    scenario runs the commissioning test (``identify_delay``) unless told not to."""
+
+    lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
+    sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
+    noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
+    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
+    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
+    map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
+    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
+    gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
+    latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
+    inverse: Literal["kinematic", "full"] = _default(Design, "inverse")
+    filter_s: PositiveFloat = _default(Design, "filter_s")
     #: commissioning test: the controller measures its machine's effective delay
     identify_delay: bool = True
-    identified_hedge_s: NonNegFloat = 0.02
+    identified_hedge_s: NonNegFloat = _default(Design, "identified_hedge_s")
     #: ground under the tires: "self-measured" (height sensor + header accelerometer) or "preview"
     tire_ground: Literal["self-measured", "preview"] = "self-measured"
-    accel_noise_m_s2_rt_hz: NonNegFloat = 0.001
-    ground_crossover_hz: PositiveFloat = 0.1
+    accel_noise_m_s2_rt_hz: NonNegFloat = _default(SelfMeasuredGround, "accel_noise_m_s2_rt_hz")
+    ground_crossover_hz: PositiveFloat = _default(SelfMeasuredGround, "crossover_hz")
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
 
 
-DesignName = Literal[
-    "pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"
-]
+def _known_design(name: str) -> str:
+    design_entry(name)  # a ValueError names the registered designs
+    return name
+
+
+#: A design name of :data:`hhc.controllers.registry.DESIGNS`.
+DesignName = Annotated[str, AfterValidator(_known_design)]
 
 
 class ControllerSpec(_Spec):
@@ -120,15 +144,38 @@ class ControllerSpec(_Spec):
 
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
-    kind: Literal["p", "pi", "pid"] = "pi"
-    kp_m_s_per_m: NonNegFloat = 0.1482
-    ki_m_s_per_m_s: NonNegFloat = 0.018
-    kd_m_s_per_m_per_s: NonNegFloat = 0.0
-    derivative_filter_s: NonNegFloat = 0.01
-    dead_zone_m: NonNegFloat = 0.0
-    anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping"
-    tracking_time_s: PositiveFloat = 1.0
-    period_s: PositiveFloat | None = None
+    kind: Literal["p", "pi", "pid"] = _default(ControllerConfig, "kind")
+    kp_m_s_per_m: NonNegFloat = _default(ControllerConfig, "kp_m_s_per_m")
+    ki_m_s_per_m_s: NonNegFloat = _default(ControllerConfig, "ki_m_s_per_m_s")
+    kd_m_s_per_m_per_s: NonNegFloat = _default(ControllerConfig, "kd_m_s_per_m_per_s")
+    derivative_filter_s: NonNegFloat = _default(ControllerConfig, "derivative_filter_s")
+    dead_zone_m: NonNegFloat = _default(ControllerConfig, "dead_zone_m")
+    anti_windup: Literal["clamping", "back-calculation", "none"] = _default(
+        ControllerConfig, "anti_windup"
+    )
+    tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
+    period_s: PositiveFloat | None = Field(
+        None,
+        description="controller period, s (None: continuous gains; a sampled design takes "
+        "its registry default)",
+    )
+    ms_max: PositiveFloat | None = Field(
+        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+    )
+
+    def design_settings(self) -> dict[str, Any]:
+        """The named design's settings: its registry defaults, updated by this table.
+
+        Examples
+        --------
+        >>> ControllerSpec(design="smith", ms_max=1.8).design_settings()
+        {'ms_max': 1.8, 'period_s': 0.01}
+        """
+        if self.design is None:
+            return {}
+        entry = design_entry(self.design)
+        given = {"period_s": self.period_s, "ms_max": self.ms_max}
+        return {k: given[k] if given.get(k) is not None else v for k, v in entry.defaults.items()}
 
 
 class ReferenceSpec(_Spec):

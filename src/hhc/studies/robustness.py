@@ -24,6 +24,7 @@ from hhc.scenarios.schema import Scenario
 __all__ = [
     "PERTURBATIONS",
     "perturbation_samples",
+    "describe_perturbations",
     "perturbed_cases",
     "RobustnessResult",
     "robustness_study",
@@ -40,6 +41,45 @@ PERTURBATIONS: dict[str, tuple[str, float, float]] = {
     "actuator.delay_s": ("value", 0.2, 0.4),
     "machine.valve_bandwidth_hz": ("value", 5.0, 15.0),
 }
+
+
+#: How :func:`describe_perturbations` names the perturbed keys.
+_NAMES = {
+    "machine.m_h_kg": "header mass",
+    "header_cg_inertia": "header inertia",
+    "machine.k_f_N_m": "front tire stiffness",
+    "machine.k_r_N_m": "rear tire stiffness",
+    "machine.b_f_N_s_m": "front tire damping",
+    "machine.b_r_N_s_m": "rear tire damping",
+    "actuator.delay_s": "delay",
+    "machine.valve_bandwidth_hz": "valve",
+}
+_UNITS = {"actuator.delay_s": "s", "machine.valve_bandwidth_hz": "Hz"}
+
+
+def describe_perturbations() -> str:
+    """The perturbation set of :data:`PERTURBATIONS` in words (for reports).
+
+    Examples
+    --------
+    >>> describe_perturbations()
+    'header mass, header inertia, front tire stiffness, rear tire stiffness, front tire damping and rear tire damping ±20 %, delay 0.2-0.4 s, valve 5-15 Hz'
+    """
+    scaled: dict[tuple[float, float], list[str]] = {}
+    parts = []
+    for key, (kind, lo, hi) in PERTURBATIONS.items():
+        if kind == "scale":
+            scaled.setdefault((lo, hi), []).append(_NAMES.get(key, key))
+        else:
+            parts.append(f"{_NAMES.get(key, key)} {lo:g}-{hi:g} {_UNITS.get(key, '')}".strip())
+    groups = []
+    for (lo, hi), names in scaled.items():
+        what = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        if abs((1 - lo) - (hi - 1)) < 1e-12:
+            groups.append(f"{what} ±{100 * (hi - 1):g} %")
+        else:
+            groups.append(f"{what} x{lo:g}-{hi:g}")
+    return ", ".join(groups + parts)
 
 
 def perturbation_samples(
