@@ -30,8 +30,7 @@ from hhc.analysis.stability import stability
 from hhc.controllers.pid import PI_EQ30, PI_EQ31, PID
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import ActuatorKind, velocity_command_path
-from hhc.models.linearized import linearized_plant
-from hhc.models.published import published_plant
+from hhc.models.plants import PlantModel, make_plant
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -46,33 +45,23 @@ __all__ = [
     "limits_study",
 ]
 
-PlantKind = Literal["published", "linearized", "nonlinear"]
-PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear")
+PlantKind = Literal["auto", "published", "linearized", "nonlinear"]
+#: The plant kinds of the limits study (the factory has more, e.g. the test bed).
+PLANT_KINDS: tuple[str, ...] = ("auto", "published", "linearized", "nonlinear")
 
 
 def plant_tf(
     kind: str = "published", params: MachineParams | None = None
 ) -> control.TransferFunction:
-    """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
+    """The factory's plant (:func:`hhc.models.plants.make_plant`) as a transfer function:
+    cylinder velocity (m/s) -> header height (m), at the machine's set point ``h_set_m``.
 
-    ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
-    to its minimal (order 5) transfer function; ``nonlinear`` is the nonlinear model of
-    Eqs. (1)-(16) linearized at the machine's set point ``h_set_m``.
+    Examples
+    --------
+    >>> plant_tf("published").poles().size
+    5
     """
-    params = params or MachineParams()
-    if kind == "published":
-        return published_plant()
-    if kind in ("linearized", "nonlinear"):
-        if kind == "linearized":
-            full = control.tf(linearized_plant(params))
-        else:
-            from hhc.analysis.linearize import nonlinear_plant
-
-            full = control.tf(nonlinear_plant(params))
-        return control.tf(
-            control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h"
-        )
-    raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
+    return make_plant(kind, params, warn=False).tf
 
 
 @dataclass(frozen=True)
@@ -228,6 +217,12 @@ class LimitsStudy:
     hf_gain: float
     root_locus: RootLocus
     cases: list[LoopReport]
+    plant_model: PlantModel | None = None
+
+    @property
+    def plant_label(self) -> str:
+        """Which plant the study used, for people."""
+        return self.plant_kind if self.plant_model is None else self.plant_model.label
 
     def case(self, prefix: str) -> LoopReport:
         """The first case whose name starts with ``prefix``."""
@@ -237,6 +232,14 @@ class LimitsStudy:
         return {
             "machine": self.machine.name,
             "plant": self.plant_kind,
+            **(
+                {}
+                if self.plant_model is None
+                else {
+                    "plant_label": self.plant_model.label,
+                    "ignored_machine_keys": list(self.plant_model.ignored_keys),
+                }
+            ),
             "actuator": self.actuator_kind,
             "hf_gain": self.hf_gain,
             "poles": [m.to_dict() for m in self.poles],
@@ -354,12 +357,25 @@ DEFINITIONS = {
 
 def limits_study(
     params: MachineParams | None = None,
-    plant_kind: str = "published",
+    plant_kind: str = "auto",
     actuator_kind: ActuatorKind = "delay",
 ) -> LimitsStudy:
-    """Run the Section IV analysis on a machine, a plant kind and an actuator model."""
+    """Run the Section IV analysis on a machine, a plant kind and an actuator model.
+
+    ``plant_kind`` goes to :func:`hhc.models.plants.make_plant` (``auto``: Eq. (20) for the
+    paper combine's mechanics, the linearized nonlinear model for other mechanics); the
+    study's ``plant_kind`` is the kind used.
+
+    Examples
+    --------
+    >>> study = limits_study()
+    >>> study.plant_kind, round(study.case("PI-eq30").bandwidth_hz, 3)
+    ('published', 0.176)
+    """
     params = params or MachineParams()
-    plant = plant_tf(plant_kind, params)
+    model = make_plant(plant_kind, params)
+    plant_kind = model.kind
+    plant = model.tf
     poles, zeros = transmission_modes(plant)
     num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
@@ -383,4 +399,5 @@ def limits_study(
         hf_gain=float(num[0] / den[0]),
         root_locus=root_locus(plant, paper.FIG10_KP),
         cases=cases,
+        plant_model=model,
     )

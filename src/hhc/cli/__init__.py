@@ -7,14 +7,22 @@ status 2, never a traceback.
 from __future__ import annotations
 
 import sys
+import warnings
+from typing import Any
 
 import typer
 
 from hhc.cli.app import app
 from hhc.cli.common import refresh_help
 from hhc.errors import InputError
+from hhc.models.plants import PlantWarning
 
 __all__ = ["app", "main"]
+
+
+def _show_warning(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
+    """A warning as one line on stderr: ``hhc: warning: ...``."""
+    print(f"hhc: warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -26,7 +34,10 @@ def main(argv: list[str] | None = None) -> None:
     if not argv:
         argv = ["--help"]
     try:
-        command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", PlantWarning)
+            warnings.showwarning = _show_warning
+            command.main(args=argv, prog_name="hhc", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:

@@ -39,6 +39,7 @@ def refresh_help(command: Any) -> None:
 
 
 class PlantChoice(str, Enum):
+    auto = "auto"
     published = "published"
     linearized = "linearized"
     nonlinear = "nonlinear"

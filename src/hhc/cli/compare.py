@@ -139,6 +139,8 @@ def compare(
             (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
         )
     console.print(table)
+    plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])
+    console.print(f"plant: {', '.join(plants)}")
     console.print(
         "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; hits: ground strikes; "
         f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "

@@ -27,9 +27,10 @@ def limits(
     plant: Annotated[
         PlantChoice,
         typer.Option(
-            help="Plant: Eq. (20), Eqs. (17)-(19), or the nonlinear model linearized at h_set_m."
+            help="Plant: auto (Eq. 20 for the paper combine's mechanics, else the nonlinear "
+            "model), Eq. (20), Eqs. (17)-(19), or the nonlinear model linearized at h_set_m."
         ),
-    ] = PlantChoice.published,
+    ] = PlantChoice.auto,
     actuator: Annotated[
         ActuatorChoice,
         typer.Option(help="Actuator: pure delay (Eq. 23) or valve + delay (Eq. 22)."),
@@ -52,14 +53,15 @@ def limits(
     from hhc.plotting.limits import write_limits_figures
 
     params = _machine(machine)
-    designs = _design_rows(controllers, plant.value, params) if controllers else []
     study = limits_study(params, plant.value, actuator.value)
+    designs = _design_rows(controllers, study.plant, params) if controllers else []
     figures = write_limits_figures(study, out)
     if json_out:
         _print_json({**study.to_dict(), "designs": designs, "figures": [str(p) for p in figures]})
         return
     table = Table(
-        title=f"Fundamental limits: {params.name}, plant {plant.value}, actuator {actuator.value}"
+        title=f"Fundamental limits: {params.name}, plant {study.plant_label}, "
+        f"actuator {actuator.value}"
     )
     for col in ("quantity", "hhc", "paper", "definition"):
         table.add_column(col, overflow="fold")
@@ -89,9 +91,8 @@ def limits(
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
 
 
-def _design_rows(names: str, plant_kind: str, params: MachineParams) -> list[dict[str, Any]]:
+def _design_rows(names: str, tf: Any, params: MachineParams) -> list[dict[str, Any]]:
     """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
-    from hhc.analysis.limits import plant_tf
     from hhc.controllers.design import DESIGN_NAMES, design_controller
     from hhc.errors import InputError
 
@@ -101,7 +102,6 @@ def _design_rows(names: str, plant_kind: str, params: MachineParams) -> list[dic
         raise InputError(
             f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
         )
-    tf = plant_tf(plant_kind, params)
     rows = []
     for name in wanted:
         d = design_controller(name, tf, params.delay_s)

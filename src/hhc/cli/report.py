@@ -22,9 +22,10 @@ def report(
     plant: Annotated[
         PlantChoice,
         typer.Option(
-            help="Plant of the limits analysis (Eq. 20, Eqs. 17-19, or the nonlinear model at h_set_m)."
+            help="Plant of the limits analysis: auto (Eq. 20 for the paper combine's mechanics, "
+            "else the nonlinear model), Eq. (20), Eqs. (17)-(19), or the nonlinear model at h_set_m."
         ),
-    ] = PlantChoice.published,
+    ] = PlantChoice.auto,
     scenario: Annotated[
         list[str] | None,
         typer.Option(

@@ -101,6 +101,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
         ):
             table.add_row(*(f"{v:.3f}" if i == 0 else f"{v:.2f}" for i, v in enumerate(row)))
         console.print(table)
+        _print_plants(summary)
         console.print(
             f"max |gain error| {case['max_gain_error_db']:.3f} dB, "
             f"max |phase error| {case['max_phase_error_deg']:.2f} deg"
@@ -132,3 +133,14 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             status,
         )
     console.print(table)
+    _print_plants(summary)
+
+
+def _print_plants(summary: dict[str, Any]) -> None:
+    """Which plant each case used (the factory's label)."""
+    labels = dict.fromkeys(c.get("plant_label", c["plant"]) for c in summary["cases"])
+    if len(labels) == 1:
+        console.print(f"plant: {next(iter(labels))}")
+    else:
+        for c in summary["cases"]:
+            console.print(f"plant of {c['name']}: {c.get('plant_label', c['plant'])}")

@@ -65,6 +65,7 @@ class PlantWarning(UserWarning):
 class PlantKind:
     """One kind of plant the factory can make.
 
+    ``label`` may name ``{height_m}`` (the operating point);
     ``uses``: the machine keys the plant depends on (``None``: every mechanical key);
     ``options``: the keyword options the builder accepts (e.g. ``zero_damping``).
     """
@@ -145,7 +146,11 @@ register_plant_kind(
     )
 )
 register_plant_kind(
-    PlantKind("nonlinear", "nonlinear Eqs. (1)-(16) linearized at the operating point", _nonlinear)
+    PlantKind(
+        "nonlinear",
+        "nonlinear Eqs. (1)-(16) at h = {height_m:g} m (linearized there for the analysis)",
+        _nonlinear,
+    )
 )
 register_plant_kind(PlantKind("testbed", "test bed (Fig. 5)", _testbed, uses=frozenset()))
 
@@ -193,7 +198,7 @@ class PlantModel:
     @property
     def label(self) -> str:
         """Which plant this is, for people (e.g. ``published Eq. (20)``)."""
-        label = PLANT_KINDS[self.kind].label
+        label = PLANT_KINDS[self.kind].label.format(height_m=self.height_m)
         zd = self.options.get("zero_damping")
         return label if zd is None else f"{label}, zeros at damping {zd:g}"
 

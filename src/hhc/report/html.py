@@ -491,6 +491,6 @@ def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]
         f"<h1>{html.escape(title)}</h1>"
         f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
         f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
-        f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(plan.plant)}. "
+        f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(str(data['limits'].get('plant_label', plan.plant)))}. "
         f"SI units; frequencies in Hz.</p>" + toc + "".join(sections) + "</main></body></html>"
     )

@@ -64,7 +64,7 @@ class ReportPlan:
     """What the report covers. The defaults are the full paper reproduction."""
 
     params: MachineParams = field(default_factory=MachineParams)
-    plant: str = "published"
+    plant: str = "auto"
     scenarios: tuple[str, ...] = ("paper-blocks",)
     controllers: tuple[str, ...] = DESIGN_NAMES
     overrides: dict[str, Any] = field(default_factory=dict)
@@ -108,7 +108,7 @@ class Report:
         """The report's numbers as JSON: each part is its command's ``--json`` object."""
         return {
             "machine": self.plan.params.model_dump(),
-            "plant": self.plan.plant,
+            "plant": self.limits.plant_kind,
             "limits": self.limits.to_dict(),
             "experiments": [r.to_dict() for r in self.experiments],
             "comparisons": [c.to_dict() for c in self.comparisons],

@@ -39,7 +39,7 @@ class CaseResult:
         """Metrics for JSON and tables (SI units in the keys)."""
         out: dict[str, Any] = {
             "name": self.name,
-            "plant": self.case.spec.plant.kind,
+            "plant": self.case.plant.kind,
             "plant_label": self.case.plant.label,
             "delay_s": self.case.actuator.delay_s,
         }

@@ -28,6 +28,7 @@ from hhc.controllers.design import Design
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.registry import design_entry
 from hhc.errors import InputError
+from hhc.models.plants import PLANT_KINDS
 from hhc.sim.config import ControllerConfig
 
 __all__ = [
@@ -49,12 +50,20 @@ PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
 
 
+def _known_plant(kind: str) -> str:
+    if kind != "auto" and kind not in PLANT_KINDS:
+        raise ValueError("one of " + ", ".join(repr(k) for k in ("auto", *PLANT_KINDS)))
+    return kind
+
+
 class PlantSpec(_Spec):
     """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19), ``nonlinear`` (Eqs. 1-16, started
     at the static equilibrium of the reference height; the tires feel the terrain unless
-    ``travel.header_only``) or ``testbed`` (Fig. 5: G/s)."""
+    ``travel.header_only``), ``testbed`` (Fig. 5: G/s), ``auto`` (``published`` for the paper
+    combine's mechanics, else ``nonlinear``) or a kind registered with
+    :func:`hhc.models.plants.register_plant_kind`."""
 
-    kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
+    kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
         None,
         gt=0,

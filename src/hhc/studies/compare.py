@@ -47,6 +47,8 @@ class ControllerRow:
         return {
             "name": self.name,
             "description": self.description,
+            "plant": s["plant"],
+            "plant_label": s["plant_label"],
             "stable": self.stable,
             "bandwidth_hz": _finite(self.bandwidth_hz),
             "bandwidth_3db_hz": _finite(self.bandwidth_3db_hz),
