@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from hhc.cli import compare, limits, model, report, simulate, sweep
+from hhc.cli import compare, identify, limits, model, report, simulate, sweep
 
 app = typer.Typer(
     name="hhc",
@@ -24,3 +24,4 @@ app.command()(simulate.simulate)
 app.command()(compare.compare)
 app.command()(report.report)
 sweep.register(app)
+identify.register(app)

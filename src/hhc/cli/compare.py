@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -13,6 +12,7 @@ from rich.table import Table
 from hhc.cli.common import (
     DESIGNS,
     JsonOption,
+    _controller_names,
     _print_json,
     _progress,
     console,
@@ -61,6 +61,7 @@ def compare(
     json_out: JsonOption = False,
 ) -> None:
     """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
+    from hhc.output import StagedOutput, check_out_dir, write_json
     from hhc.plotting.compare import write_compare_figures
     from hhc.scenarios import load_scenario, parse_override
     from hhc.studies.compare import compare_controllers
@@ -68,7 +69,8 @@ def compare(
 
     overrides = dict(parse_override(s) for s in (set_ or []))
     spec, source = load_scenario(scenario, overrides)
-    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    names = _controller_names(controllers)
+    check_out_dir(out)  # before computing: writable, not a file, room
     show = not json_out and console.is_terminal
     with _progress(show) as progress:
         task = progress.add_task(f"comparing on {spec.name}", total=len(names))
@@ -86,9 +88,11 @@ def compare(
             ),
         )
     data = result.to_dict()
-    figures = write_compare_figures(result, out)
-    data["figures"] = [str(p) for p in figures]
-    (out / "compare.json").write_text(json.dumps(data, indent=2, allow_nan=False), encoding="utf-8")
+    with StagedOutput(out) as stage:  # the previous files stay until all are written
+        figures = stage.final(write_compare_figures(result, stage.dir))
+        data["figures"] = [str(p) for p in figures]
+        write_json(stage.dir / "compare.json", data)
+        stage.commit()
     if json_out:
         _print_json(data["controllers"])
         return

@@ -15,6 +15,7 @@ from hhc.cli.common import (
     JsonOption,
     MachineOption,
     PlantChoice,
+    _controller_names,
     _machine,
     _print_json,
     console,
@@ -50,12 +51,17 @@ def limits(
 ) -> None:
     """The fundamental-limits analysis of Section IV (poles, zeros, bandwidth, margins, stability)."""
     from hhc.analysis.limits import limits_study
+    from hhc.output import StagedOutput
     from hhc.plotting.limits import write_limits_figures
 
     params = _machine(machine)
-    study = limits_study(params, plant.value, actuator.value)
-    designs = _design_rows(controllers, study.plant, params) if controllers else []
-    figures = write_limits_figures(study, out)
+    with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
+        if controllers:
+            _controller_names(controllers)  # bad names are refused before anything runs
+        study = limits_study(params, plant.value, actuator.value)
+        designs = _design_rows(controllers, study.plant, params) if controllers else []
+        figures = stage.final(write_limits_figures(study, stage.dir))
+        stage.commit()
     if json_out:
         _print_json({**study.to_dict(), "designs": designs, "figures": [str(p) for p in figures]})
         return
@@ -93,15 +99,9 @@ def limits(
 
 def _design_rows(names: str, tf: Any, params: MachineParams) -> list[dict[str, Any]]:
     """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
-    from hhc.controllers.design import DESIGN_NAMES, design_controller
-    from hhc.errors import InputError
+    from hhc.controllers.design import design_controller
 
-    wanted = [n.strip() for n in names.split(",") if n.strip()]
-    unknown = [n for n in wanted if n not in DESIGN_NAMES]
-    if unknown:
-        raise InputError(
-            f"--controllers {','.join(unknown)}: unknown; expected names from {', '.join(DESIGN_NAMES)}"
-        )
+    wanted = _controller_names(names)
     rows = []
     for name in wanted:
         d = design_controller(name, tf, params.delay_s)

@@ -155,6 +155,27 @@ register_plant_kind(
 register_plant_kind(PlantKind("testbed", "test bed (Fig. 5)", _testbed, uses=frozenset()))
 
 
+def _identified(machine: MachineParams, height_m: float, options: Mapping[str, Any]):
+    from hhc.models.identified import identified_plant
+
+    if machine.identified is None:
+        raise InputError(
+            f"plant = 'identified' with machine {machine.name!r}: expected a machine file with "
+            "an [identified] section (written by `hhc identify`)"
+        )
+    return identified_plant(machine.identified)
+
+
+register_plant_kind(
+    PlantKind(
+        "identified",
+        "identified from test logs (hhc identify)",
+        _identified,
+        uses=frozenset(),
+    )
+)
+
+
 def changed_keys(machine: MachineParams) -> tuple[str, ...]:
     """The mechanical keys of ``machine`` that differ from the paper combine's.
 
@@ -170,12 +191,21 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
         for key in type(machine).model_fields
         if key not in ACTUATOR_KEYS
         and key not in _LABEL_KEYS
+        and key != "identified"
         and getattr(machine, key) != getattr(default, key)
     )
 
 
 def resolve_kind(kind: str, machine: MachineParams) -> str:
     """``auto`` -> ``published`` for the paper combine's mechanics, else ``nonlinear``."""
+    if machine.identified is not None:
+        # a machine identified from its test logs: its measured plant takes Eq. (20)'s place
+        if kind in ("auto", "published", "identified"):
+            return "identified"
+        raise InputError(
+            f"plant = {kind!r} with the identified machine {machine.name!r}: its physical "
+            "parameters are not known; expected --plant published or identified"
+        )
     if kind == "auto":
         return "nonlinear" if changed_keys(machine) else "published"
     if kind not in PLANT_KINDS:
