@@ -81,11 +81,21 @@ class SensitivityResponse:
             }
         )
 
-    def plot(self, ax=None, **kwargs):
-        """|S| and |T| in dB against frequency in Hz (see :mod:`hhc.plotting.limits`)."""
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """|S| and |T| in dB against frequency in Hz (see :mod:`hhc.plotting.limits`);
+        returns the matplotlib ``Figure``, as every ``.plot()`` of hhc does.
+
+        Examples
+        --------
+        >>> import hhc
+        >>> report = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+        ...                           hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+        >>> type(report.sensitivity.plot()).__name__
+        'Figure'
+        """
         from hhc.plotting.limits import plot_sensitivity
 
-        return plot_sensitivity(self, ax=ax, **kwargs)
+        return plot_sensitivity(self, ax=ax, **kwargs).figure
 
 
 def sensitivity_response(

@@ -85,6 +85,14 @@ class LoopReport:
     Bandwidth is the first frequency at which |S| reaches 1 (``bandwidth_hz``) or
     1/sqrt(2) (``bandwidth_3db_hz``). Margins of an unstable loop are shown but are not
     stability margins; its delay margin is ``nan``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> r = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                      hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> r.to_dict()["stable"], r.rhp_poles, r.pade_rhp_poles
+    (True, 0, 0)
     """
 
     name: str
@@ -144,7 +152,16 @@ def analyze_loop(
     name: str = "loop",
     paper_values: dict[str, Any] | None = None,
 ) -> LoopReport:
-    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``."""
+    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> report = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                           hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> report.stable, round(report.bandwidth_hz, 3), round(report.delay_margin_s, 2)
+    (True, 0.176, 1.23)
+    """
     loop = actuator * controller.tf() * control.tf(plant)
     stab = stability(loop)
     mar = margins(loop)

@@ -23,6 +23,12 @@ class PID:
 
     kp in (m/s)/m, ki in (m/s)/(m s), kd in (m/s)/(m/s); ``derivative_filter_s`` is the
     time constant tau_d of the derivative filter (needed when kd > 0).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> hhc.PID(0.1482, 0.018).tf().num[0][0]
+    array([0.1482, 0.018 ])
     """
 
     kp: float

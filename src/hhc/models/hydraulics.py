@@ -72,5 +72,12 @@ def velocity_command_path(
     The gains of Eqs. (30)-(31) command a cylinder velocity; the controller's current is
     that command divided by k_hydr (seed notes), so k_hydr cancels and only the delay and
     the valve dynamics remain.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> path = hhc.velocity_command_path(hhc.MachineParams(), "delay")
+    >>> path.delay_s
+    0.3
     """
     return actuator(params, kind, delay_s) * (1.0 / params.k_hydr_m_s_A)

@@ -218,6 +218,13 @@ class PlantModel:
     """A plant from the factory: cylinder velocity ``l_c_dot`` (m/s) -> height ``h`` (m).
 
     ``tf`` is computed on first use (a linearization of the nonlinear model takes a while).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> p = hhc.make_plant("testbed")
+    >>> p.label, p.tf.poles()
+    ('test bed (Fig. 5)', array([0.+0.j]))
     """
 
     kind: str

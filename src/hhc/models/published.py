@@ -37,6 +37,13 @@ def published_plant(zero_damping: float | None = None) -> control.TransferFuncti
     ``zero_damping`` (a what-if, not the paper's plant): both zero pairs moved to this
     damping ratio at their natural frequencies (2.07 and 1.87 Hz); the high-frequency gain
     3.5832 is kept. Eq. (20)'s zeros have damping 0.114 and 0.089.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> P = hhc.published_plant()
+    >>> P.ninputs, P.noutputs, round(float(P.num[0][0][0]), 4)
+    (1, 1, 3.5832)
     """
     zeros = (
         list(paper.EQ20_ZEROS)

@@ -56,7 +56,15 @@ def replace(params: MachineParams, **changes: Any) -> MachineParams:
 
 
 def load_machine(path: str | Path) -> MachineParams:
-    """Read a TOML machine file: any subset of the keys of :class:`MachineParams`."""
+    """Read a TOML machine file: any subset of the keys of :class:`MachineParams`.
+
+    Examples
+    --------
+    >>> import hhc, pathlib
+    >>> _ = pathlib.Path("fast.toml").write_text("delay_s = 0.1")
+    >>> hhc.load_machine("fast.toml").delay_s
+    0.1
+    """
     path = Path(path)
     source = f"machine file '{path}'"
     try:

@@ -49,6 +49,13 @@ class MachineParams(BaseModel):
     Construct with keyword arguments to change fields; the object is frozen, so use
     ``params.model_copy(update={...})`` (re-validated by :func:`hhc.params.replace`)
     for a variant.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> m = hhc.MachineParams(delay_s=0.1)
+    >>> m.delay_s, m.m_h_kg
+    (0.1, 5000.0)
     """
 
     model_config = ConfigDict(

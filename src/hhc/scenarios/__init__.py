@@ -77,7 +77,15 @@ def _read(name_or_path: str) -> tuple[str, str]:
 def load_scenario(
     name_or_path: str, overrides: dict[str, Any] | None = None
 ) -> tuple[Scenario, str]:
-    """Read, override (dotted keys) and validate a scenario; returns it and its label."""
+    """Read, override (dotted keys) and validate a scenario; returns it and its label.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-blocks", {"travel.speed_m_s": 2.0})
+    >>> scenario.name, scenario.version, source
+    ('paper-blocks', 2, "scenario 'paper-blocks-v2'")
+    """
     text, source = _read(name_or_path)
     try:
         data = tomllib.loads(text)

@@ -95,6 +95,18 @@ class Case:
     analysis uses; for the nonlinear model its linearization); ``sim_plant`` what the
     kernel integrates. ``spec`` is the validated scenario the case was built from; the
     variants change the objects, not ``spec``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-blocks")
+    >>> case = hhc.scenario_case(scenario, source, {"controller.design": "pi-eq30"})
+    >>> faster = case.with_speed(3.0)  # same controller, no redesign
+    >>> faster.design is case.design, faster.travel.speed_m_s
+    (True, 3.0)
+    >>> stiff = case.perturbed({"k_f_N_m": 1.5e6}, delay_s=0.4)  # the machine, not the design
+    >>> stiff.machine.k_f_N_m, stiff.actuator.delay_s, stiff.basis.delay_s
+    (1500000.0, 0.4, 0.3)
     """
 
     name: str
@@ -431,6 +443,14 @@ def scenario_case(
     overrides: dict[str, Any] | None = None,
     case: str | None = None,
 ) -> Case:
-    """One case of ``scenario`` by name (default: its last case), built."""
+    """One case of ``scenario`` by name (default: its last case), built.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-blocks")
+    >>> hhc.scenario_case(scenario, source).name
+    'case3-combine-delay'
+    """
     name, spec = scenario.case_spec(source, overrides, case)
     return build_case(name, spec, source)

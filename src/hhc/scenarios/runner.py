@@ -28,7 +28,16 @@ Progress = Callable[[str, int, int], None]
 
 @dataclass(frozen=True, eq=False)
 class CaseResult:
-    """One case of a scenario: its time series (time experiments) or sine sweep (Fig. 9)."""
+    """One case of a scenario: its time series (time experiments) or sine sweep (Fig. 9).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> case = hhc.run_scenario(scenario, source).cases[0]
+    >>> case.summary()["plant"], case.summary()["strikes"]
+    ('testbed', 0)
+    """
 
     name: str
     case: Case
@@ -79,7 +88,15 @@ class CaseResult:
 
 @dataclass(frozen=True, eq=False)
 class ScenarioResult:
-    """The results of a scenario's cases, in order."""
+    """The results of a scenario's cases, in order.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> hhc.run_scenario(scenario, source).to_dict()["scenario"]
+    'paper-step'
+    """
 
     scenario: Scenario
     cases: list[CaseResult] = field(default_factory=list)
@@ -94,7 +111,16 @@ class ScenarioResult:
 
 
 def run_case(case: Case, progress: Progress | None = None) -> CaseResult:
-    """Run one built case by its scenario's experiment."""
+    """Run one built case by its scenario's experiment.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> result = hhc.run_case(hhc.scenario_case(scenario, source))
+    >>> result.result.diverged
+    False
+    """
     if case.spec.experiment == "sine-sweep":
         return CaseResult(case.name, case, sweep=run_sine_sweep(case, progress))
     result = CaseResult(case.name, case, result=run_time(case))

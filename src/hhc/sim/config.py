@@ -98,6 +98,13 @@ class ControllerConfig:
         A label (kind "lti": e.g. "lqg", "smith"); empty: the kind.
 
     The gains, derivative filter, anti-windup and tracking time are ignored by kind "lti".
+
+    Examples
+    --------
+    >>> from hhc.sim import ControllerConfig
+    >>> c = ControllerConfig()  # the PI of Eq. (30)
+    >>> c.kind, c.kp_m_s_per_m, c.ki_m_s_per_m_s
+    ('pi', 0.1482, 0.018)
     """
 
     kind: Literal["p", "pi", "pid", "lti"] = "pi"
@@ -465,6 +472,12 @@ class StepConfig:
         A run whose header height deviation leaves +-bound is stopped and reported diverged.
     plant_kind : int
         :data:`hhc.sim.plant.PLANT_LINEAR_ZOH` (exact, default) or ``PLANT_LINEAR_RK4``.
+
+    Examples
+    --------
+    >>> from hhc.sim import StepConfig
+    >>> StepConfig(duration_s=2.0).n_steps
+    2000
     """
 
     duration_s: float = 60.0

@@ -500,5 +500,15 @@ def simulate(
     step: StepConfig | None = None,
     **run_kwargs: object,
 ) -> SimulationResult:
-    """``prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)``."""
+    """``prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> from hhc.sim import ControllerConfig, StepConfig
+    >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(duration_s=30.0),
+    ...                    reference_m=0.1)
+    >>> res.diverged, round(float(res.h_m[-1]), 3)
+    (False, 0.1)
+    """
     return prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)  # type: ignore[arg-type]

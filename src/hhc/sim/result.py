@@ -99,6 +99,15 @@ class SimulationResult:
     heave_m : body heave v, m (nonlinear plant only, else None).
     w_abs_measured_m_s : measured absolute vertical velocity of the header tip (sampled,
         noisy), what a two-input lti controller saw, m/s (else None).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> from hhc.sim import ControllerConfig, StepConfig
+    >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(5.0),
+    ...                    reference_m=lambda t: 0.1 * (t >= 1.0))
+    >>> float(res.t_s[-1]), res.diverged, res.metrics.rms_error_m > 0
+    (5.0, False, True)
     """
 
     t_s: np.ndarray
@@ -130,18 +139,68 @@ class SimulationResult:
     def _series_names(self) -> tuple[str, ...]:
         return _SERIES + tuple(name for name in _OPTIONAL_SERIES if getattr(self, name) is not None)
 
-    def plot(self, label: str = "run", fig=None):
+    def plot(self, label: str = "run", fig: Any = None) -> Any:
         """Target, header height, error and cylinder velocity against time
-        (:func:`hhc.plotting.simulation.plot_runs`); returns the figure."""
+        (:func:`hhc.plotting.simulation.plot_runs`); returns the matplotlib ``Figure``.
+
+        Examples
+        --------
+        >>> import hhc
+        >>> from hhc.sim import ControllerConfig, StepConfig
+        >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(1.0), reference_m=0.1)
+        >>> type(res.plot()).__name__
+        'Figure'
+        """
         from hhc.plotting.simulation import plot_runs
 
         return plot_runs([(label, self)], fig)
 
-    def to_dataframe(self):
-        """The series as a pandas DataFrame (one column per series, index-free)."""
+    def to_dataframe(self) -> Any:
+        """The series as a pandas DataFrame indexed by time (``time_s``), one column per
+        series (``t_s`` included, so ``to_csv(index=False)`` keeps the time).
+
+        Examples
+        --------
+        >>> import hhc
+        >>> from hhc.sim import ControllerConfig, StepConfig
+        >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(2.0), reference_m=0.1)
+        >>> df = res.to_dataframe()
+        >>> df.index.name, float(df.index[-1]), "h_m" in df.columns
+        ('time_s', 2.0, True)
+        """
         import pandas as pd
 
-        return pd.DataFrame({name: getattr(self, name) for name in self._series_names()})
+        data = {name: getattr(self, name) for name in self._series_names()}
+        return pd.DataFrame(data, index=pd.Index(self.t_s, name="time_s"))
+
+    def to_time_response(self) -> Any:
+        """The run as python-control ``TimeResponseData`` (``control.time_response_plot``
+        works on it): outputs header height, measured height, error and cylinder velocity;
+        inputs the height reference and the ground under the header.
+
+        Examples
+        --------
+        >>> import control, hhc
+        >>> from hhc.sim import ControllerConfig, StepConfig
+        >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(2.0), reference_m=0.1)
+        >>> data = res.to_time_response()
+        >>> data.output_labels[0], data.outputs.shape
+        ('h_m', (4, 2001))
+        >>> lines = control.time_response_plot(data)
+        """
+        import control
+
+        outputs = ("h_m", "h_measured_m", "error_m", "l_c_dot_m_s")
+        inputs = ("h_ref_m", "ground_m")
+        return control.TimeResponseData(
+            self.t_s,
+            np.array([getattr(self, n) for n in outputs]),
+            inputs=np.array([getattr(self, n) for n in inputs]),
+            output_labels=list(outputs),
+            input_labels=list(inputs),
+            title=f"closed loop, {self.plant}" if self.plant else "closed loop",
+            sysname=self.plant or "hhc",
+        )
 
     def _packed(self) -> np.ndarray:
         out = np.empty((kernel.N_CHANNELS, self.t_s.size))
