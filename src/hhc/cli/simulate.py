@@ -12,9 +12,11 @@ from rich.table import Table
 
 from hhc.cli.common import (
     JsonOption,
+    MachineOption,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -39,6 +41,7 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Run a closed-loop scenario with the exact delay (Figs. 7, 9, 15; field runs)."""
@@ -47,7 +50,10 @@ def simulate(
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     if out is not None:
         check_out_dir(out)  # before computing: writable, not a file, room

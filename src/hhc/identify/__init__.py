@@ -1,4 +1,4 @@
-"""Identify your own combine from two test logs (issue 13; Sec. III-A and Fig. 9 of the paper).
+"""Identify your own combine from two test logs (Sec. III-A and Fig. 9 of the paper).
 
 - :mod:`hhc.identify.signals`: the pulse test and the closed-loop multisine test programs;
 - :mod:`hhc.identify.logs`: CSV, Parquet, MDF4 and CAN (+DBC) readers, checks and tidying;
@@ -34,7 +34,7 @@ from hhc.identify.plant import (
 )
 from hhc.identify.signals import MultisineDesign, PulseDesign, multisine_program, pulse_program
 from hhc.identify.valve import ValveFit, fit_valve
-from hhc.params.identified import PLANT_PARAMETER_NAMES, IdentifiedPlant
+from hhc.params.identified import PLANT_PARAMETER_NAMES, IdentifiedMode, IdentifiedPlant
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -75,8 +75,8 @@ class Identification:
         idx = [list(PLANT_PARAMETER_NAMES).index(n) for n in PLANT_PARAMETER_NAMES]
         cov = pf.cov[: len(idx), : len(idx)]
         return IdentifiedPlant(
-            poles=pf.modes("pole"),
-            zeros=pf.modes("zero"),
+            poles=[IdentifiedMode.model_validate(m) for m in pf.modes("pole")],
+            zeros=[IdentifiedMode.model_validate(m) for m in pf.modes("zero")],
             hf_gain=pf.value("hf_gain"),
             hf_gain_interval=pf.interval("hf_gain"),
             delay_s=vf.delay_s,
@@ -108,7 +108,9 @@ class Identification:
         return MachineParams(
             name=name,
             k_hydr_m_s_A=vf.k_hydr,
-            delay_s=vf.delay_s,
+            # to the simulator's 1 ms step (well inside the delay's interval); [identified]
+            # keeps the fitted value
+            delay_s=round(vf.delay_s, 3),
             valve_bandwidth_hz=vf.valve_hz,
             valve_damping=min(vf.valve_zeta, 10.0),
             identified=self.section(),

@@ -198,14 +198,10 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
 
 def resolve_kind(kind: str, machine: MachineParams) -> str:
     """``auto`` -> ``published`` for the paper combine's mechanics, else ``nonlinear``."""
-    if machine.identified is not None:
-        # a machine identified from its test logs: its measured plant takes Eq. (20)'s place
-        if kind in ("auto", "published", "identified"):
-            return "identified"
-        raise InputError(
-            f"plant = {kind!r} with the identified machine {machine.name!r}: its physical "
-            "parameters are not known; expected --plant published or identified"
-        )
+    if machine.identified is not None and kind in ("auto", "published", "linearized", "nonlinear"):
+        # a machine identified from its logs (hhc identify): its physical parameters are not
+        # known, its measured plant takes the place of every model of the combine
+        return "identified"
     if kind == "auto":
         return "nonlinear" if changed_keys(machine) else "published"
     if kind not in PLANT_KINDS:
@@ -304,6 +300,7 @@ def make_plant(
     machine = machine or MachineParams()
     kind = resolve_kind(kind, machine)
     spec = PLANT_KINDS[kind]
+    options = {k: v for k, v in options.items() if v is not None}
     unknown = sorted(set(options) - spec.options)
     if unknown:
         raise InputError(
