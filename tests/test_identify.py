@@ -178,8 +178,8 @@ def test_cli_identify_then_limits_and_report_keys(case, capsys):
 
 def test_identified_machine_simulates_and_compares(case, capsys):
     """simulate and compare take the machine file: the identified plant is the simulated one."""
-    _, _, _, tmp = case
-    machine_file = tmp / "id" / "machine.toml"
+    _, result, _, tmp = case
+    machine_file = result.write_machine_file(tmp / "id-sim")
     code, stdout, stderr = run(
         capsys,
         "simulate",
@@ -213,6 +213,41 @@ def test_identified_machine_simulates_and_compares(case, capsys):
     assert code == 0, stderr
     (row,) = json.loads(stdout)
     assert row["name"] == "pi-eq30" and row["bandwidth_hz"] > 0
+    sweep_file = tmp / "sweep.toml"
+    sweep_file.write_text(
+        'name = "id"\nscenario = "paper-blocks"\ncase = "case3-combine-delay"\n'
+        'controller = "pi-eq30"\n[set]\nduration_s = 10.0\n[[parameters]]\n'
+        'path = "actuator.delay_s"\nvalues = [0.3]\n',
+        encoding="utf-8",
+    )
+    rows = []
+    for extra in (["--machine", str(machine_file)], []):
+        code, stdout, stderr = run(
+            capsys,
+            "sweep",
+            str(sweep_file),
+            "--out",
+            str(tmp / f"sw{len(extra)}"),
+            "--workers",
+            "1",
+            "--json",
+            *extra,
+        )
+        assert code == 0, stderr
+        rows.append(json.loads(stdout)["rows"][0])
+    # the identified plant, not Eq. (20), sets the loop: the PI's Ms differs
+    assert rows[0]["ms"] != pytest.approx(rows[1]["ms"], rel=1e-3)
+
+
+def test_report_section_names_the_logs_and_intervals(case):
+    from hhc.report.html import _identified_section
+
+    machine, result, _, _ = case
+    params = result.machine()
+    html_text = _identified_section(params, {"uncertainty": None})
+    assert "pulse.csv" in html_text and "closed.csv" in html_text
+    assert "95 % interval" in html_text and "NRMSE" in html_text
+    assert _identified_section(machine.params, {}) == ""
 
 
 # --- test programs ----------------------------------------------------------------------

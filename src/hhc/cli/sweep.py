@@ -54,6 +54,14 @@ def sweep(
             help="Discard the table in --out and start a new one (a resume under a changed sweep, scenario or hhc is refused).",
         ),
     ] = False,
+    machine: Annotated[
+        Path | None,
+        typer.Option(
+            "--machine",
+            help="Machine file for every point (e.g. from `hhc identify`); the sweep's own keys win.",
+            dir_okay=False,
+        ),
+    ] = None,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print one JSON object instead of a table.")
     ] = False,
@@ -64,6 +72,13 @@ def sweep(
     from hhc.sweeps import load_sweep, plan_sweep, run_sweep
 
     spec, source = load_sweep(file)
+    if machine is not None:
+        from hhc.params import load_machine
+        from hhc.report.study import machine_overrides
+
+        # the machine's keys as fixed machine.<key> overrides of every point
+        fixed = {**machine_overrides(load_machine(machine)), **spec.fixed}
+        spec = spec.model_copy(update={"fixed": fixed})
     # every point is validated before anything is written
     plan = plan_sweep(spec, source, confirmed=yes, workers=workers)
     console = Console()
