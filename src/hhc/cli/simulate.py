@@ -150,6 +150,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
                 )
             )
         console.print(table)
+        _print_plants(summary)
         if case.get("diverged"):
             at = case.get("diverged_at_s")
             console.print(
@@ -204,3 +205,14 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
     if len(summary["cases"]) > 1:
         for c in summary["cases"]:
             console.print(f"{c['name']}: {c['description']}")
+    _print_plants(summary)
+
+
+def _print_plants(summary: dict[str, Any]) -> None:
+    """Which plant each case used (the factory's label)."""
+    labels = dict.fromkeys(c.get("plant_label", c["plant"]) for c in summary["cases"])
+    if len(labels) == 1:
+        console.print(f"plant: {next(iter(labels))}")
+    else:
+        for c in summary["cases"]:
+            console.print(f"plant of {c['name']}: {c.get('plant_label', c['plant'])}")
