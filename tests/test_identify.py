@@ -540,3 +540,37 @@ def test_mdf4_and_can_logs(tmp_path, capsys):
         str(tmp_path / "x"),
     )
     assert code == 2 and "--dbc" in err
+
+
+def test_valve_without_dead_band_other_rates(tmp_path):
+    """A valve with no dead band (the fit sits on its bound), a 200 Hz logger and a 25 Hz
+    sensor: finite intervals, the dead band's interval starts at 0, the effective delay holds."""
+    import math as m
+
+    from hhc.identify.logs import read_log, tidy
+    from hhc.identify.valve import fit_valve
+
+    machine = KnownMachine(
+        MachineParams(
+            m_com_kg=18000.0,
+            I_com_kg_m2=80000.0,
+            m_h_kg=4500.0,
+            I_h_kg_m2=20000.0,
+            k_hydr_m_s_A=0.05,
+            delay_s=0.183,
+            valve_bandwidth_hz=9.0,
+            valve_damping=0.5,
+        ),
+        dead_band=0.0,
+    )
+    logger = Logger(seed=2, log_period_s=0.005, height_period_s=0.04, jitter_s=0.0003)
+    simulate_pulse_log(machine, logger=logger).to_csv(tmp_path / "p.csv", index=False)
+    log = tidy(read_log(tmp_path / "p.csv"))
+    assert log.height_every == 8
+    v = fit_valve(log)
+    d = v.to_dict()
+    assert all(m.isfinite(x) for key, val in d.items() if key.endswith("_interval") for x in val)
+    assert d["deadband_interval"][0] == 0.0 and d["deadband"] < 0.015
+    true_eff = 0.183 + 2 * 0.5 / (2 * m.pi * 9.0)
+    assert abs(v.effective_delay_s - true_eff) < 0.03
+    assert abs(v.k_hydr / 0.05 - 1) < 0.1

@@ -82,6 +82,8 @@ class ValveFit:
     def interval(self, name: str) -> list[float]:
         x = float(self.theta[_NAMES.index(name)])
         h = Z95 * self.std(name)
+        if name == "deadband":  # a dead band is >= 0
+            return [max(x - h, 0.0), x + h]
         return [x - h, x + h]
 
     @property
@@ -206,6 +208,21 @@ def _fit(log: TidyLog, mask: np.ndarray, theta0: np.ndarray) -> optimize.Optimiz
     )
 
 
+def _jacobian(log: TidyLog, mask: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Forward differences with steps sized per parameter (a dead band at its bound 0 has
+    a step of its own, not one relative to 0), taken towards the feasible side."""
+    t, u = log.t_s, log.valve_cmd
+    umax = float(np.max(np.abs(u)))
+    steps = np.array([1e-4 * abs(theta[0]), 1e-3 * umax, 1e-4, 1e-3 * theta[3], 1e-3, 1e-6])
+    base = simulate_stroke(t, u, theta, log.period_s)[mask]
+    cols = []
+    for i, h in enumerate(steps):
+        th = theta.copy()
+        th[i] += h
+        cols.append((simulate_stroke(t, u, th, log.period_s)[mask] - base) / h)
+    return np.column_stack(cols)
+
+
 def fit_valve(log: TidyLog, max_delay_s: float = 1.5) -> ValveFit:
     """Fit Eqs. (21)-(23) with a dead band to a pulse-test log (see the module)."""
     t, u, x = log.t_s, log.valve_cmd, log.cylinder_pos_m
@@ -250,10 +267,8 @@ def fit_valve(log: TidyLog, max_delay_s: float = 1.5) -> ValveFit:
     r = sol.fun
     n, p = r.size, sol.x.size
     s2 = float(r @ r) / max(n - p, 1)
-    try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2 * _inflation(r)
-    except np.linalg.LinAlgError:
-        cov = np.full((p, p), np.inf)
+    jac = _jacobian(log, mask, sol.x)
+    cov = np.linalg.pinv(jac.T @ jac) * s2 * _inflation(r)
     fitted = simulate_stroke(t, u, sol.x, log.period_s)
     # held-back check: refit without every third pulse pair, score on those pairs
     hold = np.zeros_like(mask)
