@@ -39,13 +39,9 @@ __all__ = [
     "build_case",
     "build_cases",
     "scenario_case",
-    "DEFAULT_DESIGN_PERIOD_S",
 ]
 
 SimPlant = LinearPlant | NonlinearPlant
-
-#: Controller period of the sampled designs (Smith, LQG, skyhook) when the scenario sets none, s.
-DEFAULT_DESIGN_PERIOD_S = 0.01
 
 #: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
 #: map's noise, of the self-measured ground's height-sensor and accelerometer noise and of
@@ -99,6 +95,18 @@ class Case:
     analysis uses; for the nonlinear model its linearization); ``sim_plant`` what the
     kernel integrates. ``spec`` is the validated scenario the case was built from; the
     variants change the objects, not ``spec``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-blocks")
+    >>> case = hhc.scenario_case(scenario, source, {"controller.design": "pi-eq30"})
+    >>> faster = case.with_speed(3.0)  # same controller, no redesign
+    >>> faster.design is case.design, faster.travel.speed_m_s
+    (True, 3.0)
+    >>> stiff = case.perturbed({"k_f_N_m": 1.5e6}, delay_s=0.4)  # the machine, not the design
+    >>> stiff.machine.k_f_N_m, stiff.actuator.delay_s, stiff.basis.delay_s
+    (1500000.0, 0.4, 0.3)
     """
 
     name: str
@@ -278,13 +286,19 @@ def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
 def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
     c = spec.controller
     assert c.design is not None
+    settings = c.design_settings()
+    if c.ms_max is not None and "ms_max" not in settings:
+        raise InputError(
+            f"{source}: controller.ms_max = {c.ms_max!r}: design {c.design!r} is not tuned "
+            "for a peak sensitivity; expected no ms_max"
+        )
     try:
         design = design_controller(
             c.design,
             basis.tf,
             basis.delay_s,
-            c.period_s or DEFAULT_DESIGN_PERIOD_S,
             preview=_preview(c.design, c.preview, spec.sensor.seed),
+            **settings,
         )
     except (ValueError, RuntimeError) as err:
         raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
@@ -429,6 +443,14 @@ def scenario_case(
     overrides: dict[str, Any] | None = None,
     case: str | None = None,
 ) -> Case:
-    """One case of ``scenario`` by name (default: its last case), built."""
+    """One case of ``scenario`` by name (default: its last case), built.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-blocks")
+    >>> hhc.scenario_case(scenario, source).name
+    'case3-combine-delay'
+    """
     name, spec = scenario.case_spec(source, overrides, case)
     return build_case(name, spec, source)
