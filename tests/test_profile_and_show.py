@@ -158,4 +158,3 @@ def test_titles_and_summary_come_from_the_resolved_keys(capsys, tmp_path):
     case = summary["cases"][0]
     assert "2.5 m/s" not in summary["description"] and "3 m/s (10.8 km/h)" in summary["description"]
     assert case["setup"]["speed_m_s"] == 3.0 and case["setup"]["speed_km_h"] == pytest.approx(10.8)
-    assert summary["overrides"]["travel.speed_m_s"] == 3

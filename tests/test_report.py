@@ -299,3 +299,14 @@ def test_report_renders_in_headless_chromium(report):
         assert path.stat().st_size > 50_000
     finally:
         driver.quit()
+
+
+def test_report_starts_with_its_provenance(report):
+    from hhc import __version__
+
+    html = (report / "report.html").read_text(encoding="utf-8")
+    assert html.index("id='provenance'") < html.index("id='binding'")
+    data = json.loads((report / "report.json").read_text(encoding="utf-8"))["provenance"]
+    assert data["hhc_version"] == __version__ and f"hhc {__version__}" in html
+    assert data["command"].startswith("hhc report --out ") and data["machine_file"] is None
+    assert "no machine file" in html

@@ -37,7 +37,10 @@ def main(argv: list[str] | None = None) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("default", PlantWarning)
             warnings.showwarning = _show_warning
-            status = command.main(args=argv, prog_name="hhc", standalone_mode=False)
+            # the command line as typed, for the report's provenance (ctx.obj)
+        status = command.main(
+            args=argv, prog_name="hhc", standalone_mode=False, obj={"argv": list(argv)}
+        )
         if isinstance(status, int) and status:  # typer.Exit(code) returns its code here
             sys.exit(status)
     except typer.Exit as exc:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 
 from hhc.cli import compare, identify, limits, model, report, simulate, sweep
@@ -14,6 +16,26 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from hhc import __version__
+
+        typer.echo(f"hhc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print hhc's version."
+        ),
+    ] = False,
+) -> None:
+    """Combine harvester header height control: models, fundamental limits, simulation."""
 
 
 app.command()(model.machine)

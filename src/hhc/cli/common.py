@@ -105,15 +105,34 @@ def _controller_names(names: str) -> list[str]:
     return wanted
 
 
+def progress_wanted(show: bool) -> bool:
+    """A progress bar only where someone watches: both stdout and stderr a terminal (quiet
+    when either is piped or redirected, and with ``--json``, which callers pass as ``show``)."""
+    import sys
+
+    return bool(show) and sys.stdout.isatty() and sys.stderr.isatty()
+
+
 def _progress(show: bool):
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    """A rich progress bar on stderr (elapsed and remaining time), shown when
+    :func:`progress_wanted`, removed when done."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
+        MofNCompleteColumn(),
         TimeElapsedColumn(),
+        TimeRemainingColumn(),
         console=Console(stderr=True),
-        disable=not show,
+        disable=not progress_wanted(show),
         transient=True,
     )
 

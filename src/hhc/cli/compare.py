@@ -118,6 +118,7 @@ def compare(
         "hits",
         "worst cm",
         "vmax m/s",
+        "km/h",
     ]
     for h in heads:
         table.add_column(
@@ -147,6 +148,7 @@ def compare(
             str(c["strikes"]),
             worst,
             (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
+            "-" if c["max_speed_m_s"] is None else f"{3.6 * c['max_speed_m_s']:.1f}",
         )
     console.print(table)
     plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])

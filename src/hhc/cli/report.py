@@ -20,6 +20,7 @@ from hhc.cli.common import (
 
 
 def report(
+    ctx: typer.Context,
     machine: MachineOption = None,
     plant: Annotated[
         PlantChoice,
@@ -81,6 +82,7 @@ def report(
     """The study report: machine, limits, the paper's experiments, controllers, ground speed, what-ifs (one HTML file)."""
     from hhc.output import StagedOutput
     from hhc.report import DEFAULT_SWEEPS, ReportPlan, run_report, write_report
+    from hhc.report.provenance import provenance
     from hhc.scenarios import parse_override
     from hhc.studies.ground_speed import parse_budget
 
@@ -96,6 +98,7 @@ def report(
         speed=not no_speed,
         sweeps=tuple(sweep or DEFAULT_SWEEPS),
         workers=workers,
+        provenance=provenance(machine, (ctx.obj or {}).get("argv")),
     )
     stage = StagedOutput(out)  # checked before computing; replaced only when whole
     with stage, _progress(console.is_terminal) as progress:

@@ -49,7 +49,6 @@ def simulate(
     from hhc.plotting.limits import save_figure
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
-    from hhc.scenarios.describe import describe_case, setup
 
     overrides = {
         **machine_overrides(machine),
@@ -64,7 +63,9 @@ def simulate(
         else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
     )
-    show = not json_out and console.is_terminal and total_steps > 5e6
+    from hhc.resources import SECONDS_PER_STEP
+
+    show = not json_out and total_steps * SECONDS_PER_STEP > 2.0  # a bar for runs over ~2 s
     with _progress(show) as progress:
         task = progress.add_task(f"simulating {spec.name}", total=None)
 
@@ -73,19 +74,8 @@ def simulate(
 
         result = run_scenario(spec, source, progress=tick, overrides=overrides)
     summary = result.to_dict()
-    specs = dict(spec.case_specs(source, overrides))
     for case_summary in summary["cases"]:
         flag_nonfinite(case_summary)  # a metric that is not finite: the run diverged
-        # words and keys from the case as resolved (file, case, every --set), never stale
-        case_spec = specs[case_summary["name"]]
-        case_summary["description"] = describe_case(case_spec, case_summary.get("delay_s"))
-        case_summary["setup"] = setup(case_spec, case_summary.get("delay_s"))
-    summary["description"] = (
-        spec.description
-        if not overrides
-        else " | ".join(c["description"] for c in summary["cases"])
-    )
-    summary["overrides"] = {k: v for k, v in overrides.items()}
     diverged = [c for c in summary["cases"] if c.get("diverged")]
     written: list[str] = []
     if out is not None and not diverged:

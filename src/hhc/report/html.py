@@ -17,6 +17,7 @@ from typing import Any
 
 from hhc import paper
 from hhc.params import MachineParams
+from hhc.report.provenance import provenance_html
 from hhc.report.study import ReportPlan, machine_overrides
 
 __all__ = ["render_html", "fmt"]
@@ -542,7 +543,8 @@ def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]
         f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body><main>"
         f"<h1>{html.escape(title)}</h1>"
-        f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
+        + provenance_html(plan.provenance)
+        + f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
         f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
         f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(str(data['limits'].get('plant_label', plan.plant)))}. "
         f"SI units; frequencies in Hz.</p>" + toc + "".join(sections) + "</main></body></html>"

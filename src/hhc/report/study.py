@@ -73,6 +73,8 @@ class ReportPlan:
     speed: bool = True
     sweeps: tuple[str, ...] = DEFAULT_SWEEPS
     workers: int = 2
+    #: hhc version, date, command, machine file and its SHA-256 (:mod:`hhc.report.provenance`)
+    provenance: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.controllers if c not in DESIGN_NAMES]
@@ -107,6 +109,7 @@ class Report:
     def to_dict(self) -> dict[str, Any]:
         """The report's numbers as JSON: each part is its command's ``--json`` object."""
         return {
+            "provenance": self.plan.provenance,
             "machine": self.plan.params.model_dump(),
             "plant": self.limits.plant_kind,
             "limits": self.limits.to_dict(),

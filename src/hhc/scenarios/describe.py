@@ -55,39 +55,53 @@ def _controller(c: Any) -> str:
     return gains.get(getattr(c, "kind", "pi"), f"{c.kind} controller")
 
 
-def setup(spec: Any, delay_s: float | None = None) -> dict[str, Any]:
-    """The resolved keys a reader of a result needs, JSON-ready."""
+def setup(
+    spec: Any,
+    delay_s: float | None = None,
+    speed_m_s: float | None = None,
+    duration_s: float | None = None,
+) -> dict[str, Any]:
+    """The resolved keys a reader of a result needs, JSON-ready (``speed_m_s`` and
+    ``duration_s`` as run, when a study changed them)."""
+    speed = spec.travel.speed_m_s if speed_m_s is None else speed_m_s
     out: dict[str, Any] = {
         "plant": spec.plant.kind,
         "controller": _controller(spec.controller),
         "terrain": _terrain(spec.terrain),
-        "duration_s": spec.duration_s,
+        "duration_s": spec.duration_s if duration_s is None else duration_s,
     }
     if spec.experiment == "time":
-        out["speed_m_s"] = spec.travel.speed_m_s
-        out["speed_km_h"] = spec.travel.speed_m_s * KM_H_PER_M_S
+        out["speed_m_s"] = speed
+        out["speed_km_h"] = speed * KM_H_PER_M_S
         out["tires_on_terrain"] = not spec.travel.header_only
     if delay_s is not None:
         out["delay_s"] = delay_s
     return out
 
 
-def describe_case(spec: Any, delay_s: float | None = None) -> str:
+def describe_case(
+    spec: Any,
+    delay_s: float | None = None,
+    speed_m_s: float | None = None,
+    duration_s: float | None = None,
+) -> str:
     """One line from the resolved keys, e.g. ``nonlinear plant, PI kp 0.148 ki 0.018,
     500 m of ISO 8608 class C (seed 0) at 2.5 m/s (9.0 km/h), tires on the terrain, 200 s``."""
+    speed = spec.travel.speed_m_s if speed_m_s is None else speed_m_s
+    duration = spec.duration_s if duration_s is None else duration_s
     parts = [f"{spec.plant.kind} plant", _controller(spec.controller)]
     if delay_s is not None:
         parts.append(f"delay {delay_s:g} s")
     if spec.experiment == "time":
         where = _terrain(spec.terrain)
         if spec.terrain.kind != "flat":
-            where += f" at {speed_text(spec.travel.speed_m_s)}"
+            where += f" at {speed_text(speed)}"
         parts.append(where)
         if spec.terrain.kind != "flat":
             parts.append(
                 "tires on level ground" if spec.travel.header_only else "tires on the terrain"
             )
-        parts.append(f"{spec.duration_s:g} s")
+        parts.append(f"{duration:g} s")
     else:
         parts.append("closed-loop sine sweeps, standing still")
     if spec.sensor.noise_std_m > 0:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from hhc.scenarios.case import Case, build_cases
+from hhc.scenarios.describe import describe_case, setup
 from hhc.scenarios.schema import Scenario
 from hhc.scenarios.sine_sweep import SineSweepResult, run_sine_sweep
 from hhc.scenarios.time_run import run_time
@@ -52,6 +53,11 @@ class CaseResult:
             "plant_label": self.case.plant.label,
             "delay_s": self.case.actuator.delay_s,
         }
+        # words and keys from the case as resolved and run (file, case, every --set)
+        how = (self.case.spec, self.case.actuator.delay_s)
+        run = {"speed_m_s": self.case.travel.speed_m_s, "duration_s": self.case.step.duration_s}
+        out["description"] = describe_case(*how, **run)
+        out["setup"] = setup(*how, **run)
         if self.result is not None:
             r = self.result
             m = r.metrics
@@ -102,11 +108,13 @@ class ScenarioResult:
     cases: list[CaseResult] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
+        cases = [c.summary() for c in self.cases]
         return {
             "scenario": self.scenario.name,
             "version": self.scenario.version,
             "experiment": self.scenario.experiment,
-            "cases": [c.summary() for c in self.cases],
+            "cases": cases,
+            "description": " | ".join(c["description"] for c in cases),
         }
 
 
