@@ -113,9 +113,8 @@ def simulate(
 
 
 def _print_simulation_table(summary: dict[str, Any], spec) -> None:
-    title = (
-        summary["description"] if len(summary["cases"]) > 1 else summary["cases"][0]["description"]
-    )
+    cases = summary["cases"]
+    title = cases[0]["description"] if len(cases) == 1 else f"{len(cases)} cases, described below"
     table = Table(title=f"{spec.name} v{spec.version}: {title}", box=box.SIMPLE_HEAD)
     if spec.experiment == "sine-sweep":
         for col in ("f (Hz)", "sim (dB)", "linear (dB)", "sim (deg)", "linear (deg)"):
