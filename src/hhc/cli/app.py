@@ -26,7 +26,16 @@ console = Console()
 
 #: The designs of :data:`hhc.controllers.design.DESIGN_NAMES`, spelled out so that the CLI
 #: starts without importing the controllers (tests/test_compare.py checks they agree).
-DESIGNS = ("pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map")
+DESIGNS = (
+    "pi-eq30",
+    "pi-tuned",
+    "smith",
+    "lqg",
+    "skyhook",
+    "lookahead-sensor",
+    "lookahead-map",
+    "mpc-preview",
+)
 
 
 class PlantChoice(str, Enum):
@@ -551,7 +560,7 @@ def compare(
         str,
         typer.Option(
             "--controllers",
-            help="Comma-separated designs: pi-eq30, pi-tuned, smith, lqg, skyhook, lookahead-sensor, lookahead-map.",
+            help="Comma-separated designs: " + ", ".join(DESIGNS) + ".",
         ),
     ] = ",".join(DESIGNS),
     budget: Annotated[

@@ -9,6 +9,7 @@
 | ``skyhook`` | PI on the height error plus damping on the header's absolute vertical velocity (an IMU), gains tuned like ``pi-tuned`` (ref. [4]) | - |
 | ``lookahead-sensor`` | PI of Eq. (30) | forward terrain sensor, feedforward through an approximate plant inverse |
 | ``lookahead-map`` | PI of Eq. (30) | terrain map through GNSS, same feedforward |
+| ``mpc-preview`` | PI of Eq. (30) | forward terrain sensor, preview MPC within the cylinder's velocity and stroke limits (OSQP, :mod:`hhc.controllers.mpc`) |
 
 Through a scenario (:func:`hhc.scenarios.runner.feedforward_series`) the look-ahead leads by
 the delay a commissioning test measured on the machine (:mod:`hhc.controllers.commissioning`)
@@ -33,8 +34,10 @@ import numpy as np
 
 from hhc.analysis.stability import stability
 from hhc.analysis.tuning import grid_metrics, tune_pid
+from hhc.controllers.forward_sensor import ForwardSensor
 from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
+from hhc.controllers.mpc import MpcSettings
 from hhc.controllers.pid import PI_EQ30, PID
 from hhc.controllers.smith import smith_predictor, tune_smith
 from hhc.models.delayed import DelayedTF
@@ -49,6 +52,7 @@ DESIGN_NAMES = (
     "skyhook",
     "lookahead-sensor",
     "lookahead-map",
+    "mpc-preview",
 )
 
 
@@ -71,7 +75,9 @@ class Design:
     description: str
     pid: PID | None = None
     statespace: control.StateSpace | None = None
-    preview: TerrainSensor | TerrainMap | None = None
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None
+    #: The preview MPC's settings (``mpc-preview``), else None: the look-ahead feedforward.
+    mpc: MpcSettings | None = None
     inverse: InverseKind = "full"
     filter_s: float = 0.1
     #: The feedforward's delay uncertainty, s: the preview target is hedged over the delay
@@ -161,8 +167,9 @@ def design_controller(
     plant: control.TransferFunction,
     delay_s: float,
     period_s: float = 0.01,
-    preview: TerrainSensor | TerrainMap | None = None,
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
     ms_max: float = 2.0,
+    mpc: MpcSettings | None = None,
 ) -> Design:
     """Design ``name`` (one of :data:`DESIGN_NAMES`) for ``plant`` (cylinder velocity ->
     height) with the transport delay ``delay_s``; sampled designs run at ``period_s``."""
@@ -208,15 +215,26 @@ def design_controller(
     source = (
         preview
         if preview is not None
-        else (TerrainSensor() if name == "lookahead-sensor" else TerrainMap())
+        else (TerrainMap() if name == "lookahead-map" else TerrainSensor())
     )
-    if name == "lookahead-sensor" and not isinstance(source, TerrainSensor):
-        raise ValueError("lookahead-sensor needs a TerrainSensor preview")
+    if name in ("lookahead-sensor", "mpc-preview") and isinstance(source, TerrainMap):
+        raise ValueError(f"{name} needs a forward sensor preview, not a map")
     if name == "lookahead-map" and not isinstance(source, TerrainMap):
         raise ValueError("lookahead-map needs a TerrainMap preview")
-    what = (
-        f"sensor {source.lead_m:g} m ahead"
-        if isinstance(source, TerrainSensor)
-        else f"map {source.resolution_m:g} m grid"
-    )
+    if isinstance(source, TerrainMap):
+        what = f"map {source.resolution_m:g} m grid"
+    elif isinstance(source, ForwardSensor):
+        what = f"{source.kind} {source.lead_m:g} m ahead"
+    else:
+        what = f"sensor {source.lead_m:g} m ahead"
+    if name == "mpc-preview":
+        settings = mpc or MpcSettings()
+        kind = "preview MPC (OSQP)" if settings.constrained else "LQ preview (unconstrained)"
+        return Design(
+            name,
+            f"PI of Eq. (30) + {kind} from a {what}, {settings.preview_s:g} s beyond the delay",
+            pid=PI_EQ30,
+            preview=source,
+            mpc=settings,
+        )
     return Design(name, f"PI of Eq. (30) + feedforward from a {what}", pid=PI_EQ30, preview=source)

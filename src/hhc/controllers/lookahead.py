@@ -41,6 +41,8 @@ import numpy as np
 from scipy import signal
 from scipy.ndimage import median_filter
 
+from hhc.controllers.forward_sensor import ForwardSensor
+from hhc.controllers.vibration import HeaderVibration, rejection_sos
 from hhc.errors import check_number
 from hhc.terrain.profiles import Terrain
 
@@ -50,6 +52,8 @@ __all__ = [
     "SelfMeasuredGround",
     "complementary_filters",
     "preview_targets",
+    "preview_fallback",
+    "PreviewSource",
     "body_motion_prediction",
     "feedforward_command",
     "feedforward_lead_s",
@@ -241,8 +245,16 @@ class SelfMeasuredGround:
     accel_noise_m_s2_rt_hz: float = 1e-3
     crossover_hz: float = 0.1
     seed: int = 0
+    #: Vibration at the accelerometer (:class:`~hhc.controllers.vibration.HeaderVibration`),
+    #: None: none.
+    vibration: HeaderVibration | None = None
+    #: Knife frequency the accelerometer signal is notched at before the integration, Hz
+    #: (:func:`~hhc.controllers.vibration.rejection_sos`); None: no notch.
+    notch_hz: float | None = None
 
     def __post_init__(self) -> None:
+        if self.notch_hz is not None:
+            check_number("notch_hz", self.notch_hz, low=0.0, strict=True)
         check_number("height_noise_std_m", self.height_noise_std_m, low=0.0)
         check_number("period_s", self.period_s, low=0.0, strict=True)
         check_number("accel_noise_m_s2_rt_hz", self.accel_noise_m_s2_rt_hz, low=0.0)
@@ -266,6 +278,13 @@ class SelfMeasuredGround:
             * math.sqrt(0.5 / self.period_s)
             * rng.standard_normal(t_k.size)
         )
+        if self.vibration is not None:
+            accel = accel + self.vibration.acceleration_m_s2(t_k)
+        if self.notch_hz is not None:
+            # the notch acts on the whole signal; the header's true motion at the knife
+            # frequency (its response to the ground there is well under a millimetre) is
+            # neglected, so only the error is filtered here
+            accel = signal.sosfilt(rejection_sos(self.notch_hz, self.period_s), accel)
         _, _, g = complementary_filters(self.crossover_hz, self.period_s)
         return t_k, x_k, z, signal.sosfilt(g, accel)
 
@@ -292,8 +311,44 @@ class SelfMeasuredGround:
         return _sosfilt_from(high, measured) + error + _sosfilt_from(low, preview_m)
 
 
+PreviewSource = TerrainSensor | TerrainMap | ForwardSensor
+
+
+def _forward_sensor_at(
+    source: ForwardSensor,
+    terrain: Terrain,
+    t_s: np.ndarray,
+    x_header_m: np.ndarray,
+    query: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(ground m, confidence) of a :class:`ForwardSensor` at ``query[i]`` as known at
+    ``t_s[i]``: a spot whose window is not complete yet holds the newest known spot."""
+    est = source.estimate(terrain, t_s, x_header_m)
+    z, _, fallback = est.at(np.asarray(query, dtype=float), t_s, source.blend_s)
+    return z, fallback
+
+
+def preview_fallback(
+    source: PreviewSource,
+    terrain: Terrain,
+    t_s: np.ndarray,
+    x_header_m: np.ndarray,
+    speed_m_s: float,
+    horizon_s: float,
+) -> np.ndarray:
+    """True where the preview's ground ``horizon_s`` ahead is in fallback (held, so the
+    feedforward rests on the feedback): for a :class:`ForwardSensor` (see
+    :meth:`~hhc.controllers.forward_sensor.GroundEstimate.at`); never for the others."""
+    t_s = np.asarray(t_s, dtype=float)
+    if not isinstance(source, ForwardSensor):
+        return np.zeros(t_s.size, dtype=bool)
+    x_header_m = np.asarray(x_header_m, dtype=float)
+    query = x_header_m + speed_m_s * horizon_s
+    return _forward_sensor_at(source, terrain, t_s, x_header_m, query)[1]
+
+
 def preview_targets(
-    source: TerrainSensor | TerrainMap,
+    source: PreviewSource,
     terrain: Terrain,
     t_s: np.ndarray,
     x_header_m: np.ndarray,
@@ -310,6 +365,8 @@ def preview_targets(
     t_s = np.asarray(t_s, dtype=float)
     x_header_m = np.asarray(x_header_m, dtype=float)
     query = x_header_m + speed_m_s * horizon_s + offset_m
+    if isinstance(source, ForwardSensor):
+        return _forward_sensor_at(source, terrain, t_s, x_header_m, query)[0]
     if isinstance(source, TerrainSensor):
         t_read, x_read, z_read = source.readings(terrain, t_s, x_header_m)
         est = np.interp(query, x_read, z_read)

@@ -22,6 +22,7 @@ from hhc import terrain as tr
 from hhc.analysis.limits import plant_tf
 from hhc.controllers.commissioning import DelayIdentification, identify_delay
 from hhc.controllers.design import Design, design_controller
+from hhc.controllers.forward_sensor import Dropouts, ForwardSensor
 from hhc.controllers.lookahead import (
     SelfMeasuredGround,
     TerrainMap,
@@ -30,9 +31,12 @@ from hhc.controllers.lookahead import (
     feedforward_command,
     feedforward_lead_s,
     hedged_target,
+    preview_fallback,
     preview_targets,
 )
+from hhc.controllers.mpc import MpcSettings, PreviewMpc
 from hhc.controllers.pid import PID
+from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
@@ -44,6 +48,7 @@ from hhc.scenarios.schema import PlantSpec, Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, LinearPlant, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import NonlinearPlant, linearized, published
 from hhc.sim.result import SimulationResult
+from hhc.terrain.crop import CropLayer
 
 __all__ = ["CaseResult", "SweepResult", "ScenarioResult", "run_scenario", "build_case"]
 
@@ -121,6 +126,8 @@ class CaseResult:
     build: CaseBuild
     result: SimulationResult | None = None
     sweep: SweepResult | None = None
+    #: what the preview command reports (fallback share, MPC solve times), or None
+    preview: dict[str, Any] | None = None
 
     def summary(self) -> dict[str, Any]:
         """Metrics for JSON and tables (SI units in the keys)."""
@@ -133,10 +140,16 @@ class CaseResult:
             r = self.result
             m = r.metrics
             strikes = r.strikes
+            abs_err = np.abs(r.error_m)
             out.update(
                 rms_error_m=m.rms_error_m,
                 max_error_m=m.max_abs_error_m,
+                p95_error_m=None if r.diverged else float(np.percentile(abs_err, 95)),
                 share_outside_band=m.share_outside_band,
+                share_in_band=1.0 - m.share_outside_band,
+                max_command_step_m_s=float(np.max(np.abs(np.diff(r.l_c_dot_cmd_m_s))))
+                if r.l_c_dot_cmd_m_s.size > 1
+                else 0.0,
                 band_m=r.band_m,
                 strikes=strikes.count,
                 strike_positions_m=[float(x) for x in strikes.x_m[:20]],
@@ -147,6 +160,8 @@ class CaseResult:
                 diverged=r.diverged,
                 diverged_at_s=r.diverged_at_s,
             )
+            if self.preview is not None:
+                out.update(self.preview)
         if self.sweep is not None:
             s = self.sweep
             out.update(
@@ -271,7 +286,8 @@ def build_case(
                 design_tf,
                 design_delay,
                 c.period_s or DEFAULT_DESIGN_PERIOD_S,
-                preview=_preview(c.design, c.preview, spec.sensor.seed),
+                preview=_preview(c.design, c.preview, spec),
+                mpc=MpcSettings(**c.mpc.model_dump()) if c.design == "mpc-preview" else None,
             )
         except (ValueError, RuntimeError) as err:
             raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
@@ -280,12 +296,24 @@ def build_case(
             tire_ground = None
             if p.tire_ground == "self-measured":
                 s = spec.sensor
+                vib = spec.vibration
                 tire_ground = SelfMeasuredGround(
                     s.noise_std_m,
                     s.period_s or spec.dt_s,
                     p.accel_noise_m_s2_rt_hz,
                     p.ground_crossover_hz,
                     s.seed + SELF_MEASURED_SEED_OFFSET,
+                    vibration=None
+                    if vib is None
+                    else HeaderVibration(
+                        vib.knife_frequency_hz,
+                        vib.knife_accel_m_s2,
+                        vib.second_harmonic,
+                        vib.wander_share,
+                        vib.broadband_rms_m_s2,
+                        seed=vib.seed,
+                    ),
+                    notch_hz=p.accel_notch_hz,
                 )
             design = dataclasses.replace(
                 design,
@@ -351,8 +379,39 @@ def build_case(
 DEFAULT_DESIGN_PERIOD_S = 0.01
 
 
-def _preview(name: str, p: Any, seed: int) -> TerrainSensor | TerrainMap | None:
-    if name == "lookahead-sensor":
+def _crop(spec: Scenario) -> CropLayer | None:
+    c = spec.crop
+    if c is None:
+        return None
+    fields = c.model_dump()
+    # the layer covers the whole run ahead of the sensor, with room to spare
+    length = spec.travel.start_m + spec.travel.speed_m_s * spec.duration_s + 50.0
+    return CropLayer(**fields, length_m=max(length, 10.0))
+
+
+#: Seed offsets (from the scenario's sensor seed) of the forward sensor's returns and of
+#: its dropouts.
+FORWARD_SEED_OFFSET = 1000
+DROPOUT_SEED_OFFSET = 5000
+
+
+def _preview(
+    name: str, p: Any, spec: Scenario
+) -> TerrainSensor | TerrainMap | ForwardSensor | None:
+    seed = spec.sensor.seed
+    if name in ("lookahead-sensor", "mpc-preview") and p.forward_sensor != "simple":
+        return ForwardSensor(
+            p.forward_sensor,
+            p.lead_m,
+            crop=_crop(spec),
+            sample_rate_hz=p.forward_rate_hz,
+            returns_per_sweep=1 if p.forward_sensor == "ultrasonic" else p.returns_per_sweep,
+            noise_std_m=p.range_noise_std_m,
+            window_m=p.ground_window_m,
+            dropouts=Dropouts(p.dropout_share, p.dropout_max_gap_s, seed + DROPOUT_SEED_OFFSET),
+            seed=seed + FORWARD_SEED_OFFSET,
+        )
+    if name in ("lookahead-sensor", "mpc-preview"):
         return TerrainSensor(
             p.lead_m,
             p.sample_rate_hz,
@@ -360,7 +419,7 @@ def _preview(name: str, p: Any, seed: int) -> TerrainSensor | TerrainMap | None:
             p.outlier_rate,
             p.outlier_height_m,
             p.median_window if p.median_window % 2 else p.median_window + 1,
-            seed + 1000,
+            seed + FORWARD_SEED_OFFSET,
         )
     if name == "lookahead-map":
         return TerrainMap(
@@ -428,13 +487,27 @@ def commissioning(build: CaseBuild) -> DelayIdentification:
 
 
 def feedforward_series(build: CaseBuild) -> np.ndarray | None:
-    """The look-ahead command of a ``lookahead-*`` design over the run (m/s), or None.
+    """The preview command of a ``lookahead-*`` or ``mpc-preview`` design over the run
+    (m/s), or None (:func:`preview_command`)."""
+    cmd = preview_command(build)
+    return None if cmd is None else cmd[0]
 
-    The command has two parts, each through the plant inverse: the header's own preview
-    (the ground ahead of the header, from the preview source) and, on the nonlinear
+
+def preview_command(build: CaseBuild) -> tuple[np.ndarray, dict[str, Any]] | None:
+    """The preview command over the run (m/s, one value per step) and what it reports, or None.
+
+    The look-ahead command has two parts, each through the plant inverse: the header's own
+    preview (the ground ahead of the header, from the preview source) and, on the nonlinear
     machine, minus the header motion the body's pitch and heave will cause, predicted from
     the ground under the tires (self-measured or previewed). The lead is the design delay
     (plus the nominal valve's group delay), or the commissioning test's identified delay.
+    ``mpc-preview`` tracks the same target (header ground minus body motion) with the
+    preview MPC of :mod:`hhc.controllers.mpc` instead of the inverse.
+
+    The report: ``fallback_share`` (forward sensors with a confidence: the share of the
+    time the preview at the horizon is held, so that the feedforward rests and the feedback
+    alone acts: :func:`~hhc.controllers.lookahead.preview_fallback`) and, for the MPC, ``mpc_solve_*`` (thread CPU time per QP, s) and
+    ``mpc_wall_*`` (wall-clock time, s; on a shared machine it includes preemption).
     """
     design = build.design
     if design is None or design.preview is None or build.terrain is None:
@@ -453,6 +526,7 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
             m = build.design_machine
             delay += 2.0 * m.valve_damping / m.valve_omega_rad_s
     v = build.travel.speed_m_s
+    info: dict[str, Any] = {}
 
     def header_at(h: float) -> np.ndarray:
         return preview_targets(design.preview, build.terrain, t, x_h, v, h)
@@ -463,7 +537,7 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
         target = hedged_target(target_at, horizon, min(hedge, horizon))
         return feedforward_command(target, dt, build.design_tf, design.inverse, filter_s)
 
-    ff = command(header_at, design.filter_s)
+    body_at: Callable[[float], np.ndarray] | None = None
     if build.spec.plant.kind == "nonlinear" and not build.travel.header_only:
         from hhc.analysis.linearize import linearize
 
@@ -487,9 +561,70 @@ def feedforward_series(build: CaseBuild) -> np.ndarray | None:
                 z.append(previewed)
             return body_motion_prediction(tires, z[0], z[1], dt)
 
-        body_filter = design.filter_s if design.body_filter_s is None else design.body_filter_s
-        ff = ff - command(body_at, body_filter)
-    return ff
+    if design.mpc is not None:
+        ff = _mpc_command(build, design.mpc, delay, header_at, body_at, info)
+    else:
+        ff = command(header_at, design.filter_s)
+        if body_at is not None:
+            body_filter = design.filter_s if design.body_filter_s is None else design.body_filter_s
+            ff = ff - command(body_at, body_filter)
+    if isinstance(design.preview, ForwardSensor):
+        horizon = delay + (
+            0.0 if design.mpc else feedforward_lead_s(design.inverse, design.filter_s)
+        )
+        fallback = preview_fallback(design.preview, build.terrain, t, x_h, v, horizon)
+        info["fallback_share"] = float(np.mean(fallback))
+        est = design.preview.estimate(build.terrain, t, x_h)
+        x0 = float(x_h[0]) + design.preview.lead_m + design.preview.window_m  # type: ignore[operator]
+        info["ground_estimate_rms_m"] = est.error_rms_m(build.terrain, x0, float(x_h[-1]))
+    return ff, info
+
+
+def _mpc_command(
+    build: CaseBuild,
+    settings: MpcSettings,
+    delay_s: float,
+    header_at: Callable[[float], np.ndarray],
+    body_at: Callable[[float], np.ndarray] | None,
+    info: dict[str, Any],
+) -> np.ndarray:
+    """The preview MPC's command over the run, held between controller samples (m/s)."""
+    from hhc.analysis.equilibrium import equilibrium
+
+    dt = build.step.dt_s
+    n_steps = build.step.n_steps
+    period = build.controller.period_s or DEFAULT_DESIGN_PERIOD_S
+    every = max(1, round(period / dt))
+    period = every * dt
+    m = build.design_machine
+    l_c0 = equilibrium(build.spec.reference.height_m, m).l_c_m
+    mpc = PreviewMpc(
+        build.design_tf,
+        delay_s,
+        period,
+        settings,
+        velocity_limit_m_s=build.actuator.velocity_limit_m_s,
+        stroke_m=(m.l_c_min_m - l_c0, m.l_c_max_m - l_c0),
+    )
+    samples = np.arange(0, n_steps + 1, every)
+    horizons = mpc.n_delay * period + (np.arange(mpc.n) + 1) * mpc.step_s
+    targets = np.column_stack([header_at(float(h))[samples] for h in horizons])
+    if body_at is not None:
+        # one body prediction, at the middle of the horizon, shifted to each horizon (the
+        # tires' ground is measured long before: what is known differs little between them)
+        mid = float(horizons[mpc.n // 2])
+        body = body_at(mid)
+        t = np.arange(n_steps + 1) * dt
+        for i, h in enumerate(horizons):
+            targets[:, i] -= np.interp(t[samples] + h - mid, t, body)
+    targets -= targets[0, 0]
+    run = mpc.run(targets)
+    for key, value in run.solve_stats().items():
+        info[f"mpc_solve_{key}"] = value
+    for key, value in run.wall_stats().items():
+        info[f"mpc_wall_{key}"] = value
+    info["mpc_bound_share"] = run.n_bound / max(1, samples.size)
+    return np.repeat(run.command_m_s, every)[: n_steps + 1]
 
 
 def _reference(spec: Scenario):
@@ -609,8 +744,8 @@ def run_scenario(
             results.append(CaseResult(b.name, b, sweep=_run_sweep(b, progress)))
         else:
             loop = prepare(b.plant, b.controller, b.actuator, b.sensor, b.step)
-            ff = feedforward_series(b)
-            extra = {} if ff is None else {"feedforward_m_s": ff}
+            cmd = preview_command(b)
+            extra = {} if cmd is None else {"feedforward_m_s": cmd[0]}
             res = loop.run(
                 _reference(b.spec),
                 b.terrain,
@@ -619,7 +754,9 @@ def run_scenario(
                 band_m=b.spec.band_m,
                 **extra,
             )
-            results.append(CaseResult(b.name, b, result=res))
+            results.append(
+                CaseResult(b.name, b, result=res, preview=None if cmd is None else cmd[1])
+            )
             if progress:
                 progress(b.name, 1, 1)
     return ScenarioResult(scenario, results)

@@ -107,11 +107,46 @@ class PreviewSpec(_Spec):
     ground_crossover_hz: PositiveFloat = 0.1
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
+    #: the forward sensor (hhc.controllers.forward_sensor): "simple" (bare ground, stubble
+    #: outliers, running median: the keys above), "lidar" or "ultrasonic" (returns on the
+    #: crop of [crop], ground extracted in distance with a confidence)
+    forward_sensor: Literal["simple", "lidar", "ultrasonic"] = "simple"
+    #: lidar sweeps / ultrasonic readings per second, Hz; None: the kind's default (25 / 20)
+    forward_rate_hz: PositiveFloat | None = None
+    #: lidar returns per sweep; None: 60 (ultrasonic: always 1)
+    returns_per_sweep: int | None = Field(None, ge=1)
+    #: range noise of the lidar / ultrasonic, m; None: the kind's default (0.02 / 0.01)
+    range_noise_std_m: NonNegFloat | None = None
+    #: travel window of the ground extraction, m; None: the kind's default (1.0 / 2.0)
+    ground_window_m: PositiveFloat | None = None
+    #: share of the time the forward sensor gives no readings, in gaps of up to dropout_max_gap_s
+    dropout_share: float = Field(0.0, ge=0, lt=1)
+    dropout_max_gap_s: PositiveFloat = 1.0
+    #: notch the header accelerometer at this knife frequency before integrating it, Hz
+    accel_notch_hz: PositiveFloat | None = None
 
 
 DesignName = Literal[
-    "pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"
+    "pi-eq30",
+    "pi-tuned",
+    "smith",
+    "lqg",
+    "skyhook",
+    "lookahead-sensor",
+    "lookahead-map",
+    "mpc-preview",
 ]
+
+
+class MpcSpec(_Spec):
+    """The preview MPC of ``mpc-preview`` (:class:`hhc.controllers.mpc.MpcSettings`)."""
+
+    step_s: PositiveFloat = 0.05
+    preview_s: PositiveFloat = 1.0
+    rate_weight_s2: PositiveFloat = 1e-3
+    velocity_share: float = Field(0.97, gt=0, le=1)
+    #: false: the unconstrained LQ-preview variant of the same cost
+    constrained: bool = True
 
 
 class ControllerSpec(_Spec):
@@ -120,6 +155,7 @@ class ControllerSpec(_Spec):
 
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
+    mpc: MpcSpec = MpcSpec()
     kind: Literal["p", "pi", "pid"] = "pi"
     kp_m_s_per_m: NonNegFloat = 0.1482
     ki_m_s_per_m_s: NonNegFloat = 0.018
@@ -238,6 +274,31 @@ class SweepSpec(_Spec):
     settle_min_s: NonNegFloat = 20.0
 
 
+class CropSpec(_Spec):
+    """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`), seeded."""
+
+    mean_height_m: float = Field(0.85, ge=0, le=5)
+    height_std_m: NonNegFloat = 0.1
+    correlation_m: PositiveFloat = 5.0
+    ground_return_share: float = Field(0.2, ge=0, le=1)
+    density_gain: NonNegFloat = 0.5
+    min_ground_return_share: float = Field(0.02, ge=0, le=1)
+    stubble_height_m: NonNegFloat = 0.15
+    stubble_share: float = Field(0.1, ge=0, le=1)
+    seed: int = Field(0, ge=0)
+
+
+class VibrationSpec(_Spec):
+    """Vibration at the header accelerometer (:class:`hhc.controllers.vibration.HeaderVibration`)."""
+
+    knife_frequency_hz: PositiveFloat = 8.5
+    knife_accel_m_s2: NonNegFloat = 3.0
+    second_harmonic: NonNegFloat = 0.25
+    wander_share: NonNegFloat = 0.02
+    broadband_rms_m_s2: NonNegFloat = 1.0
+    seed: int = Field(0, ge=0)
+
+
 class ScenarioCase(_Spec):
     """A named variant: ``set`` maps dotted keys to new values."""
 
@@ -265,6 +326,8 @@ class Scenario(_Spec):
     terrain: TerrainSpec = FlatTerrain()
     travel: TravelSpec = TravelSpec()
     sweep: SweepSpec | None = None
+    crop: CropSpec | None = None
+    vibration: VibrationSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(
