@@ -84,12 +84,23 @@ class SweepSpec(_Spec):
         """The swept keys, in file order (the table's parameter columns)."""
         return [p.path for p in self.parameters]
 
+    @property
+    def n_points(self) -> int:
+        """How many points the sweep has, counted without making them."""
+        if self.mode == "random":
+            return int(self.n_samples or 0)
+        return math.prod(
+            len(p.values) if p.values is not None else int(p.count or 0) for p in self.parameters
+        )
+
     def axis_values(self, index: int) -> list[Any]:
         """The grid values of parameter ``index`` (explicit values or the linspace)."""
         p = self.parameters[index]
         if p.values is not None:
             values = list(p.values)
         else:
+            # the validator admits a parameter without values only with all three
+            assert p.start is not None and p.stop is not None and p.count is not None
             # 12 significant digits: 0.3 rather than linspace's 0.30000000000000004
             values = [float(f"{v:.12g}") for v in np.linspace(p.start, p.stop, p.count)]
         return [_rounded(v, p.resolution) for v in values]
@@ -101,6 +112,7 @@ class SweepSpec(_Spec):
             return [
                 dict(zip(self.paths, combo, strict=False)) for combo in itertools.product(*axes)
             ]
+        assert self.n_samples is not None  # the validator requires it in random mode
         rng = np.random.default_rng(self.seed)
         low = np.array([p.low for p in self.parameters])
         high = np.array([p.high for p in self.parameters])
