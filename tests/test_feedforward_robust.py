@@ -82,7 +82,7 @@ FIELD = {
 @pytest.mark.parametrize("delay_s, valve_hz", [(0.2, 15.0), (0.4, 5.0)])
 def test_hedged_feedforward_beats_the_unhedged_at_the_delay_extremes(delay_s, valve_hz):
     # the controller is designed for the nominal 0.3 s; the machine has the extreme delay
-    spec, src = load_scenario("field-iso-c")
+    spec, src = load_scenario("field-iso-c-v2")
     name, nominal = spec.case_spec(src, FIELD, None)
     build = build_case(name, nominal, src).perturbed(
         {"valve_bandwidth_hz": valve_hz}, delay_s=delay_s, valve=True

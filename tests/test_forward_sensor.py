@@ -29,7 +29,7 @@ def _rms(sensor, field):
 
 def test_lidar_on_a_crop_with_20_percent_ground_returns_is_within_2_cm(field):
     # issue 14 acceptance: lidar, 20 % ground returns, field-iso-c, 2.5 m/s: RMS of the
-    # extracted ground against the true ground <= 2 cm (measured 0.9 cm); three crop
+    # extracted ground against the true ground <= 2 cm (measured 0.4-0.6 cm); three crop
     # seeds, so one lucky crop does not carry it
     for seed in (0, 1, 2):
         crop = CropLayer(ground_return_share=0.2, seed=seed)
@@ -42,7 +42,7 @@ def test_the_extraction_finds_the_ground_not_the_canopy(field):
     # the canopy is 0.85 m up and 80 % of the returns: a plain median of the returns
     # would sit on it. The extraction's estimate stays within 10 cm of the ground at every
     # spot with a complete window (an order below the canopy; stubble up to 15 cm in a
-    # dense patch pulls it up to 5 cm, measured)
+    # dense patch pulls the line fit alone up to 5 cm)
     crop = CropLayer(ground_return_share=0.2, seed=4)
     sensor = ForwardSensor("lidar", crop=crop, seed=5)
     _, x, z = sensor.returns(field, T[:3000], X[:3000])
@@ -54,7 +54,7 @@ def test_the_extraction_finds_the_ground_not_the_canopy(field):
 
 def test_the_ultrasonic_is_worse_than_the_lidar_in_crop_and_sparser_crop_is_harder(field):
     # one echo per reading sees far fewer ground returns than 60 per sweep: its ground
-    # error is larger (measured 2.6 vs 0.9 cm), and both get worse as the ground share falls
+    # error is larger (measured 3.1 vs 0.6 cm), and both get worse as the ground share falls
     crop = CropLayer(ground_return_share=0.2, seed=3)
     sparse = CropLayer(ground_return_share=0.05, seed=3)
     lidar, _ = _rms(ForwardSensor("lidar", crop=crop, seed=1), field)
@@ -119,7 +119,9 @@ def test_same_seed_same_estimate_and_bad_input_is_refused(field):
 
 
 def _field_run(design, dropout_share):
-    spec, src = load_scenario("field-iso-c")
+    # the idealised field (v2: no vibration, no dropouts of its own) with the lidar over a
+    # crop, so that the dropouts are the only difference
+    spec, src = load_scenario("field-iso-c-v2")
     o = {
         "controller.design": design,
         "controller.preview.forward_sensor": "lidar",
@@ -130,32 +132,36 @@ def _field_run(design, dropout_share):
     return run_scenario(spec, src, overrides=o).cases[0].summary()
 
 
-@pytest.fixture(scope="module")
-def dropout_runs():
-    return _field_run("lookahead-sensor", 0.0), _field_run("lookahead-sensor", 0.1)
+@pytest.fixture(scope="module", params=["lookahead-sensor", "mpc-preview"])
+def dropout_runs(request):
+    return request.param, _field_run(request.param, 0.0), _field_run(request.param, 0.1)
 
 
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
-    # issue 14 acceptance, lidar look-ahead on field-iso-c (90 s) over a crop with 20 %
-    # ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by <= 50 %
-    # (measured +21 %), and the run reports its share of time in fallback (measured 17 %:
-    # the gaps plus the window refilling after each, where the preview reaches them
-    # before they are seen past)
-    clean, lossy = dropout_runs
+    # issue 14 acceptance, lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
+    # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
+    # <= 50 % (measured +17 % and +20 %), and the run reports its share of time in fallback
+    # (measured 17 % and 12 %: the gaps plus the window refilling after each, where the
+    # preview reaches them before they are seen past)
+    _, clean, lossy = dropout_runs
     assert clean["fallback_share"] == 0.0
     assert 0.05 < lossy["fallback_share"] < 0.4
     assert lossy["rms_error_m"] <= 1.5 * clean["rms_error_m"]
     assert lossy["ground_estimate_rms_m"] <= 0.02
 
 
-@pytest.mark.xfail(
-    reason="issue 14's strict bound is not met: the largest command step with dropouts is "
-    "0.7 % above the largest without (7.74 vs 7.69 mm/s per 10 ms), at an ordinary peak of "
-    "the feedforward, not at a fallback transition",
-    strict=False,
-)
-def test_dropouts_add_no_command_step_larger_than_without(dropout_runs):
+def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
     # issue 14 acceptance: no command step (between samples) exceeds the largest step
-    # without dropouts
-    clean, lossy = dropout_runs
+    # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost
+    # smooths the return from a fallback); not by lookahead-sensor (8.34 vs 8.12 mm/s,
+    # +2.7 %), marked xfail below
+    design, clean, lossy = dropout_runs
+    if design == "lookahead-sensor":
+        request.applymarker(
+            pytest.mark.xfail(
+                reason="issue 14's strict bound is not met by the look-ahead feedforward: its "
+                "largest command step with dropouts is 2.7 % above the largest without",
+                strict=False,
+            )
+        )
     assert lossy["max_command_step_m_s"] <= clean["max_command_step_m_s"]

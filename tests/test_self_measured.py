@@ -20,7 +20,7 @@ DT = 0.001
 
 
 def _field(design, extra=None):
-    spec, src = load_scenario("field-iso-c")
+    spec, src = load_scenario("field-iso-c-v2")
     o = {"controller.design": design, **(extra or {})}
     name, nominal = spec.case_spec(src, o, None)
     machine = machine_from_mapping(nominal.machine, source=src)

@@ -26,7 +26,7 @@ def test_budget_parsing():
 
 
 def test_max_speed_brackets_the_budget():
-    spec, src = load_scenario("field-iso-c", FAST)
+    spec, src = load_scenario("field-iso-c-v2", FAST)
     budget = Budget()
     res = max_ground_speed(spec, src, FAST, budget, speed_range_m_s=(0.5, 8.0), tolerance_m_s=0.1)
     assert 0.5 <= res.max_speed_m_s < 8.0 and not res.capped
@@ -73,7 +73,7 @@ def test_lookahead_doubles_the_ground_speed_of_eq30_on_field_iso_c():
     """Issue 5: on field-iso-c at the default budget (|e| <= 5 cm over 95 % of the distance,
     no strike) the look-ahead's maximum ground speed is at least twice the PI of Eq. (30)'s
     (observed 1.98 m/s against >= 12 m/s, the top of the scan)."""
-    spec, src = load_scenario("field-iso-c")
+    spec, src = load_scenario("field-iso-c-v2")
     pi = max_ground_speed(spec, src, {"controller.design": "pi-eq30"}, Budget())
     ahead = max_ground_speed(spec, src, {"controller.design": "lookahead-sensor"}, Budget())
     assert 0.5 < pi.max_speed_m_s < 6.0 and not pi.capped

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from hhc.cli import compare, identify, limits, model, report, simulate, sweep
+from hhc.cli import compare, identify, limits, model, report, sensors, simulate, sweep
 
 app = typer.Typer(
     name="hhc",
@@ -23,5 +23,6 @@ app.command("operating-points")(model.operating_points)
 app.command()(simulate.simulate)
 app.command()(compare.compare)
 app.command()(report.report)
+app.command()(sensors.sensors)
 sweep.register(app)
 identify.register(app)

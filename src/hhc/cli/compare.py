@@ -52,6 +52,15 @@ def compare(
     no_speed: Annotated[
         bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
     ] = False,
+    max_speed: Annotated[
+        float,
+        typer.Option(
+            "--max-speed",
+            min=1.0,
+            max=100.0,
+            help="Top of the ground-speed scan, m/s (the search starts at 0.5 m/s).",
+        ),
+    ] = 12.0,
     out: Annotated[
         Path,
         typer.Option(
@@ -83,6 +92,7 @@ def compare(
             case,
             robust_runs,
             speed=not no_speed,
+            max_speed_m_s=max_speed,
             progress=lambda name, done, of: progress.update(
                 task, description=f"{spec.name}: {name}", completed=done
             ),
@@ -108,6 +118,8 @@ def compare(
         "Ms",
         "DM s",
         "RMS cm",
+        "p95 cm",
+        "in band %",
         "max cm",
         "hits",
         "worst cm",
@@ -137,6 +149,8 @@ def compare(
             num(c["ms"], ".2f"),
             num(c["delay_margin_s"], ".2f"),
             rms,
+            cm(c["p95_error_m"]),
+            num(None if c["share_in_band"] is None else 100 * c["share_in_band"], ".1f"),
             cm(c["max_error_m"]),
             str(c["strikes"]),
             worst,
@@ -144,7 +158,8 @@ def compare(
         )
     console.print(table)
     console.print(
-        "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; hits: ground strikes; "
+        "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; p95: 95th percentile of "
+        "|error|; in band: share of the run within the budget's band; hits: ground strikes; "
         f"worst: RMS error in the worst of {robust_runs} seeded perturbations; vmax: highest ground "
         "speed within the budget (>=: it passed at the top of the speed scan)"
     )

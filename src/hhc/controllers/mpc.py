@@ -58,7 +58,8 @@ class MpcSettings:
     preview_s : horizon beyond the delay, s: 1.0 s, within what a sensor 3 m ahead shows
         at 2.5 m/s (1.2 s).
     rate_weight_s2 : weight on (u_j - u_{j-1})^2 against the height error squared, s^2:
-        1e-3 s^2 makes a 0.1 m/s change per step cost as much as 3 mm of error.
+        1e-2 s^2 makes a 0.1 m/s change per step cost as much as 1 cm of error at one
+        grid point (a tenth of the cylinder's stroke speed per 50 ms is a hard valve move).
     velocity_share : share of the actuator's velocity limit the MPC plans with; the rest
         is the feedback's: 0.97, since the PI of Eq. (30) asks kp e = 0.148 * 0.005 m =
         0.7 mm/s at a typical 5 mm error, 2-3 % of a limit of 0.03 m/s.
@@ -67,7 +68,7 @@ class MpcSettings:
 
     step_s: float = 0.05
     preview_s: float = 1.0
-    rate_weight_s2: float = 1e-3
+    rate_weight_s2: float = 1e-2
     velocity_share: float = 0.97
     constrained: bool = True
 

@@ -143,7 +143,7 @@ class MpcSpec(_Spec):
 
     step_s: PositiveFloat = 0.05
     preview_s: PositiveFloat = 1.0
-    rate_weight_s2: PositiveFloat = 1e-3
+    rate_weight_s2: PositiveFloat = 1e-2
     velocity_share: float = Field(0.97, gt=0, le=1)
     #: false: the unconstrained LQ-preview variant of the same cost
     constrained: bool = True

@@ -53,8 +53,21 @@ class ControllerRow:
             "ms": _finite(self.ms),
             "delay_margin_s": _finite(self.delay_margin_s),
             "rms_error_m": s["rms_error_m"],
+            "p95_error_m": s["p95_error_m"],
             "max_error_m": s["max_error_m"],
             "share_outside_band": s["share_outside_band"],
+            "share_in_band": s["share_in_band"],
+            # a forward sensor's fallback and ground error, an MPC's solve times (else None)
+            **{
+                k: s.get(k)
+                for k in (
+                    "fallback_share",
+                    "ground_estimate_rms_m",
+                    "mpc_solve_median_s",
+                    "mpc_solve_p99_s",
+                    "mpc_solve_max_s",
+                )
+            },
             "strikes": s["strikes"],
             "diverged": s["diverged"],
             "diverged_at_s": s["diverged_at_s"],
@@ -97,8 +110,10 @@ def compare_controllers(
     robust_seed: int = 0,
     speed: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
+    max_speed_m_s: float = 12.0,
 ) -> Comparison:
-    """Compare ``controllers`` on one case of ``scenario`` (default its last case)."""
+    """Compare ``controllers`` on one case of ``scenario`` (default its last case); the
+    ground-speed scan runs from 0.5 m/s to ``max_speed_m_s``."""
     unknown = [c for c in controllers if c not in DESIGN_NAMES]
     if unknown:
         raise InputError(
@@ -124,7 +139,11 @@ def compare_controllers(
             if robust_runs
             else None
         )
-        spd = max_ground_speed(c, source, budget=budget) if speed else None
+        spd = (
+            max_ground_speed(c, source, budget=budget, speed_range_m_s=(0.5, max_speed_m_s))
+            if speed
+            else None
+        )
         rows.append(
             ControllerRow(
                 name,

@@ -84,7 +84,7 @@ class RobustnessResult:
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"n_runs": len(self.runs), "unstable_share": self.unstable_share}
-        for key in ("rms_error_m", "max_error_m", "share_outside_band"):
+        for key in ("rms_error_m", "p95_error_m", "max_error_m", "share_outside_band"):
             out[key] = {
                 "nominal": self.nominal[key],
                 "median": self._stat(key, "median"),
