@@ -214,6 +214,11 @@ def complementary_filters(
     return out[0], out[1], out[2]
 
 
+#: How long the header vibration runs before a run starts, s (ten time constants of the
+#: self-measured ground's 0.1 Hz high-pass, so its start-up transient has died out).
+VIBRATION_PREROLL_S = 20.0
+
+
 def _sosfilt_from(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Causal filter started at rest at the first sample's level (no start-up step)."""
     return signal.sosfilt(sos, x, zi=signal.sosfilt_zi(sos) * x[0])[0]
@@ -278,15 +283,26 @@ class SelfMeasuredGround:
             * math.sqrt(0.5 / self.period_s)
             * rng.standard_normal(t_k.size)
         )
-        if self.vibration is not None:
-            accel = accel + self.vibration.acceleration_m_s2(t_k)
-        if self.notch_hz is not None:
+        _, _, g = complementary_filters(self.crossover_hz, self.period_s)
+        notch = None if self.notch_hz is None else rejection_sos(self.notch_hz, self.period_s)
+        if notch is not None:
             # the notch acts on the whole signal; the header's true motion at the knife
             # frequency (its response to the ground there is well under a millimetre) is
             # neglected, so only the error is filtered here
-            accel = signal.sosfilt(rejection_sos(self.notch_hz, self.period_s), accel)
-        _, _, g = complementary_filters(self.crossover_hz, self.period_s)
-        return t_k, x_k, z, signal.sosfilt(g, accel)
+            accel = signal.sosfilt(notch, accel)
+        error = signal.sosfilt(g, accel)
+        if self.vibration is not None:
+            # the knife and the thresher run long before the run starts: the filters see
+            # the vibration from VIBRATION_PREROLL_S earlier, so that no start-up transient
+            # of the double integration (a sine switched on at t = 0 has a velocity offset)
+            # enters the run
+            pre = int(round(VIBRATION_PREROLL_S / self.period_s))
+            t_pre = t_k[0] + (np.arange(-pre, t_k.size)) * self.period_s
+            vib = self.vibration.acceleration_m_s2(t_pre)
+            if notch is not None:
+                vib = signal.sosfilt(notch, vib)
+            error = error + signal.sosfilt(g, vib)[pre:]
+        return t_k, x_k, z, error
 
     def estimate(
         self,
