@@ -28,11 +28,9 @@ from hhc.analysis.modes import Mode, transmission_modes
 from hhc.analysis.root_locus import RootLocus, root_locus
 from hhc.analysis.stability import stability
 from hhc.controllers.pid import PI_EQ30, PI_EQ31, PID
-from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import ActuatorKind, velocity_command_path
-from hhc.models.linearized import linearized_plant
-from hhc.models.published import published_plant
+from hhc.models.plants import PlantModel, make_plant
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -47,48 +45,23 @@ __all__ = [
     "limits_study",
 ]
 
-PlantKind = Literal["published", "linearized", "nonlinear", "identified"]
-PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear", "identified")
+PlantKind = Literal["auto", "published", "linearized", "nonlinear", "identified"]
+#: The plant kinds of the limits study (the factory has more, e.g. the test bed).
+PLANT_KINDS: tuple[str, ...] = ("auto", "published", "linearized", "nonlinear", "identified")
 
 
 def plant_tf(
     kind: str = "published", params: MachineParams | None = None
 ) -> control.TransferFunction:
-    """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
+    """The factory's plant (:func:`hhc.models.plants.make_plant`) as a transfer function:
+    cylinder velocity (m/s) -> header height (m), at the machine's set point ``h_set_m``.
 
-    ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
-    to its minimal (order 5) transfer function; ``nonlinear`` is the nonlinear model of
-    Eqs. (1)-(16) linearized at the machine's set point ``h_set_m``.
+    Examples
+    --------
+    >>> plant_tf("published").poles().size
+    5
     """
-    params = params or MachineParams()
-    if kind == "identified" or (kind == "published" and params.identified is not None):
-        # a machine identified from its test logs: its measured plant takes Eq. (20)'s place
-        from hhc.models.identified import identified_plant
-
-        if params.identified is None:
-            raise InputError(
-                f"plant = 'identified' with machine {params.name!r}: expected a machine file "
-                "with an [identified] section (written by `hhc identify`)"
-            )
-        return identified_plant(params.identified)
-    if params.identified is not None:
-        raise InputError(
-            f"plant = {kind!r} with the identified machine {params.name!r}: its physical "
-            "parameters are not known; expected --plant published or identified"
-        )
-    if kind == "published":
-        return published_plant()
-    if kind in ("linearized", "nonlinear"):
-        if kind == "linearized":
-            full = control.tf(linearized_plant(params))
-        else:
-            from hhc.analysis.linearize import nonlinear_plant
-
-            full = control.tf(nonlinear_plant(params))
-        return control.tf(
-            control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h"
-        )
-    raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
+    return make_plant(kind, params, warn=False).tf
 
 
 @dataclass(frozen=True)
@@ -112,6 +85,14 @@ class LoopReport:
     Bandwidth is the first frequency at which |S| reaches 1 (``bandwidth_hz``) or
     1/sqrt(2) (``bandwidth_3db_hz``). Margins of an unstable loop are shown but are not
     stability margins; its delay margin is ``nan``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> r = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                      hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> r.to_dict()["stable"], r.rhp_poles, r.pade_rhp_poles
+    (True, 0, 0)
     """
 
     name: str
@@ -171,7 +152,16 @@ def analyze_loop(
     name: str = "loop",
     paper_values: dict[str, Any] | None = None,
 ) -> LoopReport:
-    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``."""
+    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> report = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                           hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> report.stable, round(report.bandwidth_hz, 3), round(report.delay_margin_s, 2)
+    (True, 0.176, 1.23)
+    """
     loop = actuator * controller.tf() * control.tf(plant)
     stab = stability(loop)
     mar = margins(loop)
@@ -245,6 +235,12 @@ class LimitsStudy:
     root_locus: RootLocus
     cases: list[LoopReport]
     uncertainty: dict[str, Any] | None = None
+    plant_model: PlantModel | None = None
+
+    @property
+    def plant_label(self) -> str:
+        """Which plant the study used, for people."""
+        return self.plant_kind if self.plant_model is None else self.plant_model.label
 
     def case(self, prefix: str) -> LoopReport:
         """The first case whose name starts with ``prefix``."""
@@ -254,6 +250,14 @@ class LimitsStudy:
         return {
             "machine": self.machine.name,
             "plant": self.plant_kind,
+            **(
+                {}
+                if self.plant_model is None
+                else {
+                    "plant_label": self.plant_model.label,
+                    "ignored_machine_keys": list(self.plant_model.ignored_keys),
+                }
+            ),
             "actuator": self.actuator_kind,
             "hf_gain": self.hf_gain,
             "poles": [m.to_dict() for m in self.poles],
@@ -375,12 +379,25 @@ DEFINITIONS = {
 
 def limits_study(
     params: MachineParams | None = None,
-    plant_kind: str = "published",
+    plant_kind: str = "auto",
     actuator_kind: ActuatorKind = "delay",
 ) -> LimitsStudy:
-    """Run the Section IV analysis on a machine, a plant kind and an actuator model."""
+    """Run the Section IV analysis on a machine, a plant kind and an actuator model.
+
+    ``plant_kind`` goes to :func:`hhc.models.plants.make_plant` (``auto``: Eq. (20) for the
+    paper combine's mechanics, the linearized nonlinear model for other mechanics); the
+    study's ``plant_kind`` is the kind used.
+
+    Examples
+    --------
+    >>> study = limits_study()
+    >>> study.plant_kind, round(study.case("PI-eq30").bandwidth_hz, 3)
+    ('published', 0.176)
+    """
     params = params or MachineParams()
-    plant = plant_tf(plant_kind, params)
+    model = make_plant(plant_kind, params)
+    plant_kind = model.kind
+    plant = model.tf
     poles, zeros = transmission_modes(plant)
     num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
@@ -395,8 +412,7 @@ def limits_study(
         for case in paper_cases(params)
     ]
     uncertainty = None
-    if params.identified is not None and plant_kind in ("published", "identified"):
-        plant_kind = "identified"
+    if plant_kind == "identified":
         uncertainty = {
             case.name: loop_spread(params, case.controller, case.delay_s, actuator_kind)
             for case in paper_cases(params)
@@ -413,6 +429,7 @@ def limits_study(
         root_locus=root_locus(plant, paper.FIG10_KP),
         cases=cases,
         uncertainty=uncertainty,
+        plant_model=model,
     )
 
 

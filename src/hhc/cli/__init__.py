@@ -7,24 +7,37 @@ status 2, never a traceback.
 from __future__ import annotations
 
 import sys
+import warnings
+from typing import Any
 
 import typer
 
 from hhc.cli.app import app
+from hhc.cli.common import refresh_help
 from hhc.errors import InputError
+from hhc.models.plants import PlantWarning
 
 __all__ = ["app", "main"]
+
+
+def _show_warning(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
+    """A warning as one line on stderr: ``hhc: warning: ...``."""
+    print(f"hhc: warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``hhc`` console script."""
     command = typer.main.get_command(app)
+    refresh_help(command)
     if argv is None:
         argv = sys.argv[1:]
     if not argv:
         argv = ["--help"]
     try:
-        status = command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", PlantWarning)
+            warnings.showwarning = _show_warning
+            status = command.main(args=argv, prog_name="hhc", standalone_mode=False)
         if isinstance(status, int) and status:  # typer.Exit(code) returns its code here
             sys.exit(status)
     except typer.Exit as exc:

@@ -12,10 +12,12 @@ from rich.table import Table
 from hhc.cli.common import (
     DESIGNS,
     JsonOption,
+    MachineOption,
     _controller_names,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -67,6 +69,7 @@ def compare(
             "--out", help="Directory for the comparison figures and JSON.", file_okay=False
         ),
     ] = Path("hhc-out/compare"),
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Compare controllers: bandwidth, Ms, delay margin, field errors, robustness, maximum ground speed."""
@@ -76,7 +79,10 @@ def compare(
     from hhc.studies.compare import compare_controllers
     from hhc.studies.ground_speed import parse_budget
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     names = _controller_names(controllers)
     check_out_dir(out)  # before computing: writable, not a file, room
@@ -157,6 +163,8 @@ def compare(
             (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
         )
     console.print(table)
+    plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])
+    console.print(f"plant: {', '.join(plants)}")
     console.print(
         "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; p95: 95th percentile of "
         "|error|; in band: share of the run within the budget's band; hits: ground strikes; "

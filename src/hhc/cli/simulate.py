@@ -12,9 +12,11 @@ from rich.table import Table
 
 from hhc.cli.common import (
     JsonOption,
+    MachineOption,
     _print_json,
     _progress,
     console,
+    machine_overrides,
 )
 
 
@@ -39,6 +41,7 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
+    machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Run a closed-loop scenario with the exact delay (Figs. 7, 9, 15; field runs)."""
@@ -47,7 +50,10 @@ def simulate(
     from hhc.plotting.simulation import scenario_figure
     from hhc.scenarios import load_scenario, parse_override, run_scenario
 
-    overrides = dict(parse_override(s) for s in (set_ or []))
+    overrides = {
+        **machine_overrides(machine),
+        **dict(parse_override(s) for s in (set_ or [])),
+    }
     spec, source = load_scenario(scenario, overrides)
     if out is not None:
         check_out_dir(out)  # before computing: writable, not a file, room
@@ -129,6 +135,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
                 )
             )
         console.print(table)
+        _print_plants(summary)
         if case.get("diverged"):
             at = case.get("diverged_at_s")
             console.print(
@@ -180,3 +187,14 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             status,
         )
     console.print(table)
+    _print_plants(summary)
+
+
+def _print_plants(summary: dict[str, Any]) -> None:
+    """Which plant each case used (the factory's label)."""
+    labels = dict.fromkeys(c.get("plant_label", c["plant"]) for c in summary["cases"])
+    if len(labels) == 1:
+        console.print(f"plant: {next(iter(labels))}")
+    else:
+        for c in summary["cases"]:
+            console.print(f"plant of {c['name']}: {c.get('plant_label', c['plant'])}")

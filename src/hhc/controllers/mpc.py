@@ -41,10 +41,14 @@ import numpy as np
 import osqp
 from scipy import sparse
 
+from hhc.controllers.registry import design_entry
 from hhc.errors import check_number
 from hhc.sim.plant import LinearPlant, actuated, discretize
 
 __all__ = ["MpcSettings", "PreviewMpc", "MpcRun"]
+
+#: The defaults' one home is the registry entry of ``mpc-preview``.
+_DEFAULTS = design_entry("mpc-preview").defaults
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,8 @@ class MpcSettings:
 
     Attributes
     ----------
+    period_s : controller (ECU) period the QP is solved at, s: 0.01 s, the 100 Hz of the
+        height sensor and the other sampled designs.
     step_s : prediction grid (move-blocking step), s: 0.05 s, a tenth of the 0.5 s the
         hydraulics need to move the header through its 1.4 Hz pitch mode.
     preview_s : horizon beyond the delay, s: 1.0 s, within what a sensor 3 m ahead shows
@@ -66,13 +72,15 @@ class MpcSettings:
     constrained : False: the unconstrained LQ-preview variant.
     """
 
-    step_s: float = 0.05
-    preview_s: float = 1.0
-    rate_weight_s2: float = 1e-2
-    velocity_share: float = 0.97
-    constrained: bool = True
+    period_s: float = _DEFAULTS["period_s"]
+    step_s: float = _DEFAULTS["step_s"]
+    preview_s: float = _DEFAULTS["preview_s"]
+    rate_weight_s2: float = _DEFAULTS["rate_weight_s2"]
+    velocity_share: float = _DEFAULTS["velocity_share"]
+    constrained: bool = _DEFAULTS["constrained"]
 
     def __post_init__(self) -> None:
+        check_number("period_s", self.period_s, low=0.0, strict=True)
         check_number("step_s", self.step_s, low=0.0, strict=True)
         check_number("preview_s", self.preview_s, low=0.0, strict=True)
         check_number("rate_weight_s2", self.rate_weight_s2, low=0.0, strict=True)

@@ -1,7 +1,7 @@
 """PI/PID controllers for loop analysis (Eqs. 30-31).
 
 The controller output is a cylinder velocity command in m/s per m of height error: the
-gains of Eqs. (30)-(31) act on P_com(s) directly (seed notes); the valve current is the
+gains of Eqs. (30)-(31) act on P_com(s) directly (``tests/reference/README.md``); the valve current is the
 command divided by k_hydr.
 """
 
@@ -23,6 +23,12 @@ class PID:
 
     kp in (m/s)/m, ki in (m/s)/(m s), kd in (m/s)/(m/s); ``derivative_filter_s`` is the
     time constant tau_d of the derivative filter (needed when kd > 0).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> hhc.PID(0.1482, 0.018).tf().num[0][0]
+    array([0.1482, 0.018 ])
     """
 
     kp: float

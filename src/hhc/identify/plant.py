@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import control
 import numpy as np
 from scipy import optimize, signal
 
@@ -79,6 +78,12 @@ def _coefficients(
     n = x.size
     ph = np.exp(-2j * np.pi * np.outer(f_hz, t - t0))
     return 2.0 / n * (ph @ (x - x.mean()))
+
+
+def _smooth(v: np.ndarray, half: int = 6) -> np.ndarray:
+    """Running median over +-``half`` harmonics."""
+    n = v.size
+    return np.array([np.median(v[max(0, i - half) : i + half + 1]) for i in range(n)])
 
 
 def frequency_response(
@@ -142,8 +147,14 @@ def frequency_response(
     excited = (snr_u > 3 * _SNR_MIN) & (snr_y > _SNR_MIN)
     excited &= level > 0.1 * np.percentile(level[excited], 75) if excited.any() else excited
     g = ym / np.where(um == 0, 1, um)
+    # the noise spectra are smooth (sensor noise, quantisation): a running median over the
+    # neighbouring tones estimates them far better than each tone's own few periods, and
+    # noisy weights would cost the fit efficiency
+    # (the height noise reaches the stroke through the controller: their noise correlates)
+    vy_s, vu_s = _smooth(vy), _smooth(vu)
+    c_s = _smooth(cyu.real) + 1j * _smooth(cyu.imag)
     var_g = np.abs(g) ** 2 * (
-        vy / np.abs(ym) ** 2 + vu / np.abs(um) ** 2 - 2 * np.real(cyu / (ym * np.conj(um)))
+        vy_s / np.abs(ym) ** 2 + vu_s / np.abs(um) ** 2 - 2 * np.real(c_s / (ym * np.conj(um)))
     )
     std = np.sqrt(np.maximum(var_g, 1e-30))
     for lo, hi in BANDS_HZ:
@@ -309,21 +320,6 @@ class PlantFit:
 
     def response(self, f_hz: np.ndarray) -> np.ndarray:
         return _model(self.theta, np.asarray(f_hz, dtype=float))
-
-
-def plant_from_modes(
-    hf_gain: float, poles: list[tuple[float, float]], zeros: list[tuple[float, float]]
-) -> control.TransferFunction:
-    """P(s) = hf_gain prod(zero quadratics) / (s prod(pole quadratics)), (wn_hz, zeta) pairs."""
-    num = np.array([float(hf_gain)])
-    for f, z in zeros:
-        w = 2 * np.pi * f
-        num = np.polymul(num, [1.0, 2 * z * w, w * w])
-    den = np.array([1.0, 0.0])
-    for f, z in poles:
-        w = 2 * np.pi * f
-        den = np.polymul(den, [1.0, 2 * z * w, w * w])
-    return control.tf(num, den, inputs="l_c_dot", outputs="h", name="identified")
 
 
 def _sort_pairs(theta: np.ndarray) -> np.ndarray:

@@ -65,6 +65,7 @@ class PlantWarning(UserWarning):
 class PlantKind:
     """One kind of plant the factory can make.
 
+    ``label`` may name ``{height_m}`` (the operating point);
     ``uses``: the machine keys the plant depends on (``None``: every mechanical key);
     ``options``: the keyword options the builder accepts (e.g. ``zero_damping``).
     """
@@ -145,7 +146,11 @@ register_plant_kind(
     )
 )
 register_plant_kind(
-    PlantKind("nonlinear", "nonlinear Eqs. (1)-(16) linearized at the operating point", _nonlinear)
+    PlantKind(
+        "nonlinear",
+        "nonlinear Eqs. (1)-(16) at h = {height_m:g} m (linearized there for the analysis)",
+        _nonlinear,
+    )
 )
 register_plant_kind(PlantKind("testbed", "test bed (Fig. 5)", _testbed, uses=frozenset()))
 
@@ -193,9 +198,11 @@ def changed_keys(machine: MachineParams) -> tuple[str, ...]:
 
 def resolve_kind(kind: str, machine: MachineParams) -> str:
     """``auto`` -> ``published`` for the paper combine's mechanics, else ``nonlinear``."""
+    if machine.identified is not None and kind in ("auto", "published", "linearized", "nonlinear"):
+        # a machine identified from its logs (hhc identify): its physical parameters are not
+        # known, its measured plant takes the place of every model of the combine
+        return "identified"
     if kind == "auto":
-        if machine.identified is not None:
-            return "identified"  # a machine identified from its logs (hhc identify)
         return "nonlinear" if changed_keys(machine) else "published"
     if kind not in PLANT_KINDS:
         raise InputError(f"plant = {kind!r}: expected one of {', '.join(['auto', *PLANT_KINDS])}")
@@ -207,6 +214,13 @@ class PlantModel:
     """A plant from the factory: cylinder velocity ``l_c_dot`` (m/s) -> height ``h`` (m).
 
     ``tf`` is computed on first use (a linearization of the nonlinear model takes a while).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> p = hhc.make_plant("testbed")
+    >>> p.label, p.tf.poles()
+    ('test bed (Fig. 5)', array([0.+0.j]))
     """
 
     kind: str
@@ -217,7 +231,7 @@ class PlantModel:
     @property
     def label(self) -> str:
         """Which plant this is, for people (e.g. ``published Eq. (20)``)."""
-        label = PLANT_KINDS[self.kind].label
+        label = PLANT_KINDS[self.kind].label.format(height_m=self.height_m)
         zd = self.options.get("zero_damping")
         return label if zd is None else f"{label}, zeros at damping {zd:g}"
 
@@ -286,6 +300,7 @@ def make_plant(
     machine = machine or MachineParams()
     kind = resolve_kind(kind, machine)
     spec = PLANT_KINDS[kind]
+    options = {k: v for k, v in options.items() if v is not None}
     unknown = sorted(set(options) - spec.options)
     if unknown:
         raise InputError(

@@ -28,7 +28,16 @@ Progress = Callable[[str, int, int], None]
 
 @dataclass(frozen=True, eq=False)
 class CaseResult:
-    """One case of a scenario: its time series (time experiments) or sine sweep (Fig. 9)."""
+    """One case of a scenario: its time series (time experiments) or sine sweep (Fig. 9).
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> case = hhc.run_scenario(scenario, source).cases[0]
+    >>> case.summary()["plant"], case.summary()["strikes"]
+    ('testbed', 0)
+    """
 
     name: str
     case: Case
@@ -42,7 +51,7 @@ class CaseResult:
         """Metrics for JSON and tables (SI units in the keys)."""
         out: dict[str, Any] = {
             "name": self.name,
-            "plant": self.case.spec.plant.kind,
+            "plant": self.case.plant.kind,
             "plant_label": self.case.plant.label,
             "delay_s": self.case.actuator.delay_s,
         }
@@ -88,7 +97,15 @@ class CaseResult:
 
 @dataclass(frozen=True, eq=False)
 class ScenarioResult:
-    """The results of a scenario's cases, in order."""
+    """The results of a scenario's cases, in order.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> hhc.run_scenario(scenario, source).to_dict()["scenario"]
+    'paper-step'
+    """
 
     scenario: Scenario
     cases: list[CaseResult] = field(default_factory=list)
@@ -103,7 +120,16 @@ class ScenarioResult:
 
 
 def run_case(case: Case, progress: Progress | None = None) -> CaseResult:
-    """Run one built case by its scenario's experiment."""
+    """Run one built case by its scenario's experiment.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> scenario, source = hhc.load_scenario("paper-step")
+    >>> result = hhc.run_case(hhc.scenario_case(scenario, source))
+    >>> result.result.diverged
+    False
+    """
     if case.spec.experiment == "sine-sweep":
         return CaseResult(case.name, case, sweep=run_sine_sweep(case, progress))
     run, report = run_time_reported(case)

@@ -14,9 +14,24 @@ import copy
 import tomllib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
+from hhc.controllers.design import Design
+from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.registry import design_entry
+from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
+from hhc.models.plants import PLANT_KINDS
+from hhc.sim.config import ControllerConfig
+from hhc.terrain.crop import CropLayer
 
 __all__ = [
     "Scenario",
@@ -30,19 +45,27 @@ __all__ = [
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
 
 
+def _known_plant(kind: str) -> str:
+    if kind != "auto" and kind not in PLANT_KINDS:
+        raise ValueError("one of " + ", ".join(repr(k) for k in ("auto", *PLANT_KINDS)))
+    return kind
+
+
 class PlantSpec(_Spec):
     """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19), ``nonlinear`` (Eqs. 1-16, started
     at the static equilibrium of the reference height; the tires feel the terrain unless
-    ``travel.header_only``) or ``testbed`` (Fig. 5: G/s)."""
+    ``travel.header_only``), ``testbed`` (Fig. 5: G/s), ``auto`` (``published`` for the paper
+    combine's mechanics, else ``nonlinear``) or a kind registered with
+    :func:`hhc.models.plants.register_plant_kind`."""
 
-    kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
+    kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
         None,
         gt=0,
@@ -81,30 +104,38 @@ class SensorSpec(_Spec):
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
 
 
-class PreviewSpec(_Spec):
-    """Look-ahead preview sources (used by the ``lookahead-*`` designs)."""
+def _default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of the dataclass ``cls``: the one home of that default."""
+    return cls.__dataclass_fields__[name].default  # type: ignore[attr-defined]
 
-    lead_m: NonNegFloat = 3.0
-    sample_rate_hz: PositiveFloat = 50.0
-    noise_std_m: NonNegFloat = 0.01
-    outlier_rate: float = Field(0.05, ge=0, le=1)
-    outlier_height_m: NonNegFloat = 0.15
-    median_window: int = Field(7, ge=1)
-    map_resolution_m: PositiveFloat = 1.0
-    map_noise_std_m: NonNegFloat = 0.01
-    map_bias_m: float = Field(0.0, gt=-1, lt=1)
-    gnss_error_std_m: NonNegFloat = 0.05
-    gnss_correlation_s: PositiveFloat = 10.0
-    latency_s: NonNegFloat = 0.05
-    inverse: Literal["kinematic", "full"] = "full"
-    filter_s: PositiveFloat = 0.1
+
+class PreviewSpec(_Spec):
+    """Look-ahead preview sources (used by the ``lookahead-*`` designs). The defaults are
+    those of :class:`~hhc.controllers.lookahead.TerrainSensor`, ``TerrainMap``,
+    ``SelfMeasuredGround`` and :class:`~hhc.controllers.design.Design`, except that a
+    scenario runs the commissioning test (``identify_delay``) unless told not to."""
+
+    lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
+    sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
+    noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
+    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
+    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
+    map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
+    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
+    gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
+    latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
+    inverse: Literal["kinematic", "full"] = _default(Design, "inverse")
+    filter_s: PositiveFloat = _default(Design, "filter_s")
     #: commissioning test: the controller measures its machine's effective delay
     identify_delay: bool = True
-    identified_hedge_s: NonNegFloat = 0.02
+    identified_hedge_s: NonNegFloat = _default(Design, "identified_hedge_s")
     #: ground under the tires: "self-measured" (height sensor + header accelerometer) or "preview"
     tire_ground: Literal["self-measured", "preview"] = "self-measured"
-    accel_noise_m_s2_rt_hz: NonNegFloat = 0.001
-    ground_crossover_hz: PositiveFloat = 0.1
+    accel_noise_m_s2_rt_hz: NonNegFloat = _default(SelfMeasuredGround, "accel_noise_m_s2_rt_hz")
+    ground_crossover_hz: PositiveFloat = _default(SelfMeasuredGround, "crossover_hz")
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
     #: the forward sensor (hhc.controllers.forward_sensor): "simple" (bare ground, stubble
@@ -126,27 +157,25 @@ class PreviewSpec(_Spec):
     accel_notch_hz: PositiveFloat | None = None
 
 
-DesignName = Literal[
-    "pi-eq30",
-    "pi-tuned",
-    "smith",
-    "lqg",
-    "skyhook",
-    "lookahead-sensor",
-    "lookahead-map",
-    "mpc-preview",
-]
+def _known_design(name: str) -> str:
+    design_entry(name)  # a ValueError names the registered designs
+    return name
+
+
+#: A design name of :data:`hhc.controllers.registry.DESIGNS`.
+DesignName = Annotated[str, AfterValidator(_known_design)]
 
 
 class MpcSpec(_Spec):
-    """The preview MPC of ``mpc-preview`` (:class:`hhc.controllers.mpc.MpcSettings`)."""
+    """The preview MPC of ``mpc-preview`` (:class:`hhc.controllers.mpc.MpcSettings`); unset
+    keys take the registry's defaults (:mod:`hhc.controllers.registry`)."""
 
-    step_s: PositiveFloat = 0.05
-    preview_s: PositiveFloat = 1.0
-    rate_weight_s2: PositiveFloat = 1e-2
-    velocity_share: float = Field(0.97, gt=0, le=1)
+    step_s: PositiveFloat | None = None
+    preview_s: PositiveFloat | None = None
+    rate_weight_s2: PositiveFloat | None = None
+    velocity_share: float | None = Field(None, gt=0, le=1)
     #: false: the unconstrained LQ-preview variant of the same cost
-    constrained: bool = True
+    constrained: bool | None = None
 
 
 class ControllerSpec(_Spec):
@@ -156,15 +185,38 @@ class ControllerSpec(_Spec):
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
     mpc: MpcSpec = MpcSpec()
-    kind: Literal["p", "pi", "pid"] = "pi"
-    kp_m_s_per_m: NonNegFloat = 0.1482
-    ki_m_s_per_m_s: NonNegFloat = 0.018
-    kd_m_s_per_m_per_s: NonNegFloat = 0.0
-    derivative_filter_s: NonNegFloat = 0.01
-    dead_zone_m: NonNegFloat = 0.0
-    anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping"
-    tracking_time_s: PositiveFloat = 1.0
-    period_s: PositiveFloat | None = None
+    kind: Literal["p", "pi", "pid"] = _default(ControllerConfig, "kind")
+    kp_m_s_per_m: NonNegFloat = _default(ControllerConfig, "kp_m_s_per_m")
+    ki_m_s_per_m_s: NonNegFloat = _default(ControllerConfig, "ki_m_s_per_m_s")
+    kd_m_s_per_m_per_s: NonNegFloat = _default(ControllerConfig, "kd_m_s_per_m_per_s")
+    derivative_filter_s: NonNegFloat = _default(ControllerConfig, "derivative_filter_s")
+    dead_zone_m: NonNegFloat = _default(ControllerConfig, "dead_zone_m")
+    anti_windup: Literal["clamping", "back-calculation", "none"] = _default(
+        ControllerConfig, "anti_windup"
+    )
+    tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
+    period_s: PositiveFloat | None = Field(
+        None,
+        description="controller period, s (None: continuous gains; a sampled design takes "
+        "its registry default)",
+    )
+    ms_max: PositiveFloat | None = Field(
+        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+    )
+
+    def design_settings(self) -> dict[str, Any]:
+        """The named design's settings: its registry defaults, updated by this table.
+
+        Examples
+        --------
+        >>> ControllerSpec(design="smith", ms_max=1.8).design_settings()
+        {'ms_max': 1.8, 'period_s': 0.01}
+        """
+        if self.design is None:
+            return {}
+        entry = design_entry(self.design)
+        given = {"period_s": self.period_s, "ms_max": self.ms_max, **self.mpc.model_dump()}
+        return {k: given[k] if given.get(k) is not None else v for k, v in entry.defaults.items()}
 
 
 class ReferenceSpec(_Spec):
@@ -275,27 +327,30 @@ class SineSweepSpec(_Spec):
 
 
 class CropSpec(_Spec):
-    """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`), seeded."""
+    """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`, its defaults), seeded."""
 
-    mean_height_m: float = Field(0.85, ge=0, le=5)
-    height_std_m: NonNegFloat = 0.1
-    correlation_m: PositiveFloat = 5.0
-    ground_return_share: float = Field(0.2, ge=0, le=1)
-    density_gain: NonNegFloat = 0.5
-    min_ground_return_share: float = Field(0.02, ge=0, le=1)
-    stubble_height_m: NonNegFloat = 0.15
-    stubble_share: float = Field(0.1, ge=0, le=1)
+    mean_height_m: float = Field(_default(CropLayer, "mean_height_m"), ge=0, le=5)
+    height_std_m: NonNegFloat = _default(CropLayer, "height_std_m")
+    correlation_m: PositiveFloat = _default(CropLayer, "correlation_m")
+    ground_return_share: float = Field(_default(CropLayer, "ground_return_share"), ge=0, le=1)
+    density_gain: NonNegFloat = _default(CropLayer, "density_gain")
+    min_ground_return_share: float = Field(
+        _default(CropLayer, "min_ground_return_share"), ge=0, le=1
+    )
+    stubble_height_m: NonNegFloat = _default(CropLayer, "stubble_height_m")
+    stubble_share: float = Field(_default(CropLayer, "stubble_share"), ge=0, le=1)
     seed: int = Field(0, ge=0)
 
 
 class VibrationSpec(_Spec):
-    """Vibration at the header accelerometer (:class:`hhc.controllers.vibration.HeaderVibration`)."""
+    """Vibration at the header accelerometer (:class:`hhc.controllers.vibration.HeaderVibration`,
+    its defaults)."""
 
-    knife_frequency_hz: PositiveFloat = 8.5
-    knife_accel_m_s2: NonNegFloat = 3.0
-    second_harmonic: NonNegFloat = 0.25
-    wander_share: NonNegFloat = 0.02
-    broadband_rms_m_s2: NonNegFloat = 1.0
+    knife_frequency_hz: PositiveFloat = _default(HeaderVibration, "knife_frequency_hz")
+    knife_accel_m_s2: NonNegFloat = _default(HeaderVibration, "knife_accel_m_s2")
+    second_harmonic: NonNegFloat = _default(HeaderVibration, "second_harmonic")
+    wander_share: NonNegFloat = _default(HeaderVibration, "wander_share")
+    broadband_rms_m_s2: NonNegFloat = _default(HeaderVibration, "broadband_rms_m_s2")
     seed: int = Field(0, ge=0)
 
 
@@ -415,9 +470,13 @@ _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
     try:
-        return Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data)
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
+    from hhc.resources import check_scenario_size
+
+    check_scenario_size(scenario, source)  # steps and samples, before anything is allocated
+    return scenario
 
 
 def parse_override(text: str) -> tuple[str, Any]:

@@ -9,7 +9,7 @@ import numpy as np
 
 from hhc.controllers.commissioning import DelayIdentification, identify_delay
 from hhc.controllers.feedforward import MpcLimits, preview_series
-from hhc.scenarios.case import COMMISSIONING_SEED_OFFSET, DEFAULT_DESIGN_PERIOD_S, Case
+from hhc.scenarios.case import COMMISSIONING_SEED_OFFSET, Case
 from hhc.scenarios.schema import ReferenceSpec
 from hhc.sim import prepare
 from hhc.sim.result import SimulationResult
@@ -87,7 +87,7 @@ def preview_command(case: Case) -> tuple[np.ndarray, dict[str, Any]] | None:
         m = case.basis.machine
         l_c0 = equilibrium(case.basis.plant.height_m, m).l_c_m
         limits = MpcLimits(
-            case.controller.period_s or DEFAULT_DESIGN_PERIOD_S,
+            design.mpc.period_s,
             case.actuator.velocity_limit_m_s,
             (m.l_c_min_m - l_c0, m.l_c_max_m - l_c0),
         )
