@@ -64,3 +64,21 @@ def test_perturbed_and_faster_cases_keep_the_nominal_design(design_calls):
         assert c.machine.m_h_kg != nominal.machine.m_h_kg
     assert faster.design is nominal.design and faster.travel.speed_m_s == 3.0
     assert faster.step.duration_s == 10.0 and nominal.step.duration_s == 33.0
+
+
+def test_one_analysis_path_for_a_design_the_scenario_gains_and_limits():
+    # the PI of Eq. (30) as a named design and as the scenario's own gains: the loop figures
+    # are the exact-delay numbers of `hhc limits` (analyze_loop), bit for bit
+    from hhc.analysis.limits import analyze_loop
+    from hhc.controllers.pid import PI_EQ30
+
+    scenario, source = load_scenario("paper-blocks")
+    designed = scenario_case(scenario, source, {"controller.design": "pi-eq30"})
+    gains = scenario_case(scenario, source)
+    assert gains.design is None and gains.pid == PI_EQ30
+    ref = analyze_loop(designed.plant.tf, PI_EQ30, designed.actuator_path)
+    for case in (designed, gains):
+        f = case.loop_figures()
+        assert f.stable and f.bandwidth_hz == ref.bandwidth_hz
+        assert f.bandwidth_3db_hz == ref.bandwidth_3db_hz
+        assert f.ms == ref.ms and f.delay_margin_s == ref.delay_margin_s

@@ -15,6 +15,7 @@ import contextlib
 import io
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -30,8 +31,26 @@ GOLDEN = json.loads((REFERENCE / "golden_before_refactor.json").read_text())["co
 
 REL = 1e-12
 ABS = 1e-15
-#: (command key, JSON key) -> why the number changed on purpose.
-CHANGED_BY_DESIGN: dict[tuple[str, str], str] = {}
+#: Numbers that changed on purpose: (command key, regular expression on the JSON path) ->
+#: (relative tolerance against the old value, why). The controllers' loop figures were read
+#: off an 8000-point grid (bandwidth: the first grid point past the level, no root finding)
+#: and now come from the exact-delay analysis of ``hhc limits`` (root-found crossings,
+#: refined grid, the actuator path of the case): they move by at most a few per cent.
+_LOOP = r"\.(bandwidth_hz|bandwidth_3db_hz|ms|delay_margin_s)$"
+_WHY = "loop figures from the exact-delay analysis instead of a grid"
+CHANGED_BY_DESIGN: dict[tuple[str, str], tuple[float, str]] = {
+    ("limits controllers", r"\.designs\[\d+\]" + _LOOP): (0.05, _WHY),
+    ("compare blocks robust", r"^compare blocks robust\[\d+\]" + _LOOP): (0.05, _WHY),
+    ("compare blocks speed", r"^compare blocks speed\[\d+\]" + _LOOP): (0.05, _WHY),
+    ("sweep delay-v1", r"\.rows\[\d+\]" + _LOOP): (0.05, _WHY),
+}
+
+
+def _changed(command: str, path: str) -> float | None:
+    for (cmd, pattern), (tol, _) in CHANGED_BY_DESIGN.items():
+        if cmd == command and re.search(pattern, path):
+            return tol
+    return None
 
 
 def run_json(argv: list[str], out: Path) -> object:
@@ -43,9 +62,7 @@ def run_json(argv: list[str], out: Path) -> object:
 
 
 def compare(command: str, old: object, new: object, path: str, errors: list[str]) -> None:
-    key = path.rsplit(".", 1)[-1].split("[")[0]
-    if (command, key) in CHANGED_BY_DESIGN:
-        return
+    rel = _changed(command, path)
     if isinstance(old, dict):
         if not isinstance(new, dict):
             errors.append(f"{path}: was an object, now {type(new).__name__}")
@@ -62,7 +79,7 @@ def compare(command: str, old: object, new: object, path: str, errors: list[str]
         for i, (a, b) in enumerate(zip(old, new, strict=True)):
             compare(command, a, b, f"{path}[{i}]", errors)
     elif isinstance(old, float) and not isinstance(new, bool) and isinstance(new, (int, float)):
-        if not math.isclose(old, new, rel_tol=REL, abs_tol=ABS):
+        if not math.isclose(old, new, rel_tol=REL if rel is None else rel, abs_tol=ABS):
             errors.append(f"{path}: {old!r} -> {new!r}")
     elif isinstance(old, str) and old.startswith("/tmp/") and isinstance(new, str):
         # a file in the temporary output directory: the same file name

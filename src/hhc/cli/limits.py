@@ -59,7 +59,9 @@ def limits(
         if controllers:
             _controller_names(controllers)  # bad names are refused before anything runs
         study = limits_study(params, plant.value, actuator.value)
-        designs = _design_rows(controllers, study.plant, params) if controllers else []
+        designs = (
+            _design_rows(controllers, study.plant, params, actuator.value) if controllers else []
+        )
         figures = stage.final(write_limits_figures(study, stage.dir))
         stage.commit()
     if json_out:
@@ -97,15 +99,21 @@ def limits(
     console.print(f"figures: {', '.join(str(p) for p in figures if p.suffix == '.png')}")
 
 
-def _design_rows(names: str, tf: Any, params: MachineParams) -> list[dict[str, Any]]:
-    """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant."""
+def _design_rows(
+    names: str, tf: Any, params: MachineParams, actuator: str = "delay"
+) -> list[dict[str, Any]]:
+    """Limits of the designs of :mod:`hhc.controllers.design` on the chosen plant, with the
+    actuator path of the limits table (the same exact-delay analysis)."""
     from hhc.controllers.design import design_controller
+    from hhc.models.hydraulics import velocity_command_path
+
+    path = velocity_command_path(params, actuator, delay_s=params.delay_s)  # type: ignore[arg-type]
 
     wanted = _controller_names(names)
     rows = []
     for name in wanted:
         d = design_controller(name, tf, params.delay_s)
-        f = d.figures(tf, params.delay_s)
+        f = d.figures(tf, params.delay_s, actuator=path)
         finite = lambda x: float(x) if np.isfinite(x) else None
         rows.append(
             {

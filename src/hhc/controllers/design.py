@@ -25,8 +25,10 @@ from typing import Any
 import control
 import numpy as np
 
+from hhc.analysis.frequency import bandwidth_hz, peak_sensitivity
+from hhc.analysis.margins import margins
 from hhc.analysis.stability import stability
-from hhc.analysis.tuning import grid_metrics, tune_pid
+from hhc.analysis.tuning import tune_pid
 from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
 from hhc.controllers.pid import PI_EQ30, PID
@@ -42,7 +44,7 @@ DESIGN_NAMES = design_names()
 
 @dataclass(frozen=True)
 class LoopFigures:
-    """Grid estimates of the feedback loop: stability, bandwidths (Hz), Ms, delay margin (s)."""
+    """The feedback loop's stability, bandwidths (Hz), Ms and delay margin (s), delay exact."""
 
     stable: bool
     bandwidth_hz: float
@@ -89,8 +91,12 @@ class Design:
         self, omega_rad_s: np.ndarray, plant: control.TransferFunction, delay_s: float
     ) -> np.ndarray:
         """L(j omega) = C(j omega) P(j omega) e^{-j omega T} broken at the plant input."""
+        return self.loop_on_path(omega_rad_s, DelayedTF(control.tf(plant), delay_s))
+
+    def loop_on_path(self, omega_rad_s: np.ndarray, path: DelayedTF) -> np.ndarray:
+        """L(j omega) = C(j omega) G(j omega) with G the actuator path and plant (delay exact)."""
         w = np.asarray(omega_rad_s, dtype=float)
-        p = DelayedTF(control.tf(plant), delay_s).freqresp(w)
+        p = path.freqresp(w)
         if self.pid is not None:
             return DelayedTF(self.pid.tf()).freqresp(w) * p
         ts = self.period_s
@@ -103,22 +109,63 @@ class Design:
         # u = C_e e + C_w w with e = -h and w = s h (absolute tip velocity): L = (C_e - C_w s) P
         return (c_e - c_w * 1j * w) * zoh * p
 
-    def figures(self, plant: control.TransferFunction, delay_s: float) -> LoopFigures:
-        """Stability from the discrete closed loop (sampled designs) or the Nyquist count
-        on the grid (PID), and the grid's bandwidths, Ms and delay margin."""
-        omega = np.geomspace(2 * np.pi * 1e-4, 2 * np.pi * 45.0, 8000)
-        loop = self.loop_response(omega, plant, delay_s)
-        stable, bw, ms, dm = grid_metrics(loop, omega)
-        _, bw3, _, _ = grid_metrics(loop, omega, level=1 / np.sqrt(2))
-        if self.statespace is not None:
-            stable = _sampled_loop_stable(self, plant, delay_s)
+    def figures(
+        self,
+        plant: control.TransferFunction,
+        delay_s: float,
+        actuator: DelayedTF | None = None,
+    ) -> LoopFigures:
+        """Stability, bandwidths, Ms and delay margin of the feedback loop, the delay exact.
+
+        Every number comes from the exact-delay analysis of ``hhc limits``
+        (:mod:`hhc.analysis.frequency`, :mod:`hhc.analysis.margins`); a sampled design's
+        loop is evaluated at z = e^{j omega Ts} with its zero-order hold. Stability: the
+        argument principle on the exact delay (PID) or the poles of the discretized closed
+        loop (sampled designs). ``actuator`` is the path from velocity command to cylinder
+        velocity (default: the pure delay ``delay_s``; with a valve, Eq. 22 in it).
+
+        Examples
+        --------
+        >>> import hhc
+        >>> d = design_controller("pi-eq30", hhc.published_plant(), 0.3)
+        >>> round(d.figures(hhc.published_plant(), 0.3).bandwidth_hz, 4)  # as in hhc limits
+        0.1759
+        """
+        path = actuator if actuator is not None else DelayedTF(control.tf([1.0], [1.0]), delay_s)
+        if self.pid is not None:
+            loop: Any = path * self.pid.tf() * control.tf(plant)
+            stable = stability(loop).stable
         else:
-            # the grid count gives up (unstable) where it cannot resolve the phase; the
-            # argument principle on the exact delay (as in ``hhc limits``) does not
-            stable = stability(
-                DelayedTF(control.tf([1.0], [1.0]), delay_s) * self.pid.tf() * control.tf(plant)
-            ).stable
-        return LoopFigures(stable, bw, bw3, ms, dm)
+            loop = _SampledLoop(self, path * control.tf(plant))
+            stable = _sampled_loop_stable(
+                self, control.tf(path.rational) * control.tf(plant), path.delay_s
+            )
+        dm = margins(loop).delay_margin_s if stable else float("nan")
+        return LoopFigures(
+            bool(stable),
+            bandwidth_hz(loop, "S=0dB"),
+            bandwidth_hz(loop, "S=-3dB"),
+            peak_sensitivity(loop)[0],
+            dm,
+        )
+
+
+class _SampledLoop:
+    """The loop of a sampled design in the shape the exact-delay analysis takes (the
+    ``freqresp``, ``poles``, ``zeros`` and ``delay_s`` of a :class:`DelayedTF`)."""
+
+    def __init__(self, design: Design, path: DelayedTF) -> None:
+        self.design, self.path, self.delay_s = design, path, path.delay_s
+
+    def freqresp(self, omega_rad_s: np.ndarray) -> np.ndarray:
+        w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+        return self.design.loop_on_path(w, self.path)
+
+    def poles(self) -> np.ndarray:
+        return np.asarray(self.path.rational.poles())
+
+    def zeros(self) -> np.ndarray:
+        return np.asarray(self.path.rational.zeros())
 
 
 def _sampled_loop_stable(design: Design, plant: control.TransferFunction, delay_s: float) -> bool:

@@ -23,9 +23,12 @@ from typing import Any
 import control
 
 from hhc import terrain as tr
-from hhc.controllers.design import Design, design_controller
+from hhc.controllers.design import Design, LoopFigures, design_controller
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.pid import PID
 from hhc.errors import InputError
+from hhc.models.delayed import DelayedTF
+from hhc.models.hydraulics import velocity_command_path
 from hhc.models.plants import PlantModel, make_plant
 from hhc.params.io import machine_from_mapping
 from hhc.params.machine import MachineParams
@@ -138,6 +141,33 @@ class Case:
     def height_m(self) -> float:
         """Header height set point, m."""
         return self.spec.reference.height_m
+
+    @property
+    def pid(self) -> PID:
+        """The case's P/PI/PID gains as a :class:`~hhc.controllers.pid.PID` (for a
+        sampled design: the gains of its engine config, unused by the analysis)."""
+        c = self.controller
+        return PID(
+            c.kp_m_s_per_m,
+            c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
+            c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
+            c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0,
+        )
+
+    @property
+    def actuator_path(self) -> DelayedTF:
+        """Velocity command -> cylinder velocity: the delay and, if the case has it, the
+        valve of Eq. (22) (k_hydr cancels)."""
+        return velocity_command_path(
+            self.machine, "valve" if self.actuator.valve else "delay", delay_s=self.actuator.delay_s
+        )
+
+    def loop_figures(self) -> LoopFigures:
+        """Stability, bandwidths, Ms and delay margin of the case's feedback loop on its
+        plant model, the delay exact: the same analysis whether the controller is a named
+        design or the scenario's gains."""
+        design = self.design or Design("gains", "the scenario's gains", pid=self.pid)
+        return design.figures(self.plant.tf, self.actuator.delay_s, actuator=self.actuator_path)
 
     def with_speed(self, speed_m_s: float, duration_s: float | None = None) -> Case:
         """The same case at another ground speed (and run length), controller kept."""

@@ -16,7 +16,6 @@ import numpy as np
 
 from hhc.controllers.pid import PID
 from hhc.models.delayed import DelayedTF
-from hhc.models.hydraulics import velocity_command_path
 from hhc.scenarios.case import Case
 from hhc.sim import StepConfig, prepare
 
@@ -65,19 +64,9 @@ class SineSweepResult:
 
 
 def loop_parts(case: Case) -> tuple[PID, DelayedTF]:
-    """The case's P/PI/PID controller as a :class:`PID` and its actuator path A (delay and
-    optional valve, velocity command -> cylinder velocity) for the linear analysis."""
-    c = case.controller
-    pid = PID(
-        c.kp_m_s_per_m,
-        c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
-        c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
-        c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0,
-    )
-    act = velocity_command_path(
-        case.machine, "valve" if case.actuator.valve else "delay", delay_s=case.actuator.delay_s
-    )
-    return pid, act
+    """The case's P/PI/PID controller and its actuator path A (delay and optional valve,
+    velocity command -> cylinder velocity) for the linear analysis."""
+    return case.pid, case.actuator_path
 
 
 def linear_loop(case: Case) -> DelayedTF:

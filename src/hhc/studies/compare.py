@@ -119,7 +119,7 @@ def compare_controllers(
     rows = []
     for i, (name, c) in enumerate(zip(controllers, built, strict=True)):
         assert c.design is not None
-        fig = c.design.figures(c.plant.tf, c.actuator.delay_s)
+        fig = c.loop_figures()
         run = run_case(c)
         rob = (
             robustness_study(c, n=robust_runs, seed=robust_seed, nominal=run.summary())

@@ -169,16 +169,8 @@ def _finite_or_nan(x: Any) -> float:
 def loop_limits(build: Case) -> dict[str, Any]:
     """Stability, bandwidths (Hz), Ms and delay margin (s) of the case's feedback loop on
     its linear plant with the exact delay; NaN but ``stable`` for an unstable loop."""
-    if build.design is not None:
-        f = build.design.figures(build.plant_tf, build.actuator.delay_s)
-        values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
-    else:
-        from hhc.analysis.limits import analyze_loop
-        from hhc.scenarios.sine_sweep import loop_parts
-
-        pid, act = loop_parts(build)
-        r = analyze_loop(build.plant_tf, pid, act, build.name)
-        values = (r.stable, r.bandwidth_hz, r.bandwidth_3db_hz, r.ms, r.delay_margin_s)
+    f = build.loop_figures()
+    values = (f.stable, f.bandwidth_hz, f.bandwidth_3db_hz, f.ms, f.delay_margin_s)
     stable, *rest = values
     # an unstable loop has no bandwidth, Ms or margin to speak of (``-`` in ``hhc limits``)
     rest = [_finite_or_nan(v) if stable else math.nan for v in rest]
