@@ -58,6 +58,13 @@ def test_signal(
         float, typer.Option("--height", help="Multisine: reference height, m.")
     ] = 0.3,
     seed: Annotated[int, typer.Option("--seed", help="Multisine: seed of the tone phases.")] = 0,
+    tone_stroke: Annotated[
+        float,
+        typer.Option(
+            "--tone-stroke",
+            help="Multisine: cylinder stroke per valve tone, m (1-3 Hz tones: 3x); lower it if the valve cannot deliver the command.",
+        ),
+    ] = 0.0004,
     json_out: Annotated[bool, typer.Option("--json", help="Print the design as JSON.")] = False,
 ) -> None:
     """Write a test program (CSV) and state its design: amplitudes, band, duration."""
@@ -68,10 +75,21 @@ def test_signal(
         program = pulse_program(design)
     else:
         design = MultisineDesign(
-            period_s=period, periods=periods, k_hydr=k_hydr, height_set_m=height, seed=seed
+            period_s=period,
+            periods=periods,
+            k_hydr=k_hydr,
+            height_set_m=height,
+            seed=seed,
+            tone_stroke_m=tone_stroke,
         )
         program = multisine_program(design)
     info = design.describe()
+    if kind is TestKind.multisine:
+        v = program["valve_cmd"].to_numpy()
+        # what the valve must deliver: state it, so the user can check the hydraulics
+        info["valve_cmd_rms"] = float(v.std())
+        info["valve_cmd_peak"] = float(abs(v).max())
+        info["cylinder_velocity_rms_m_s"] = float(v.std() * design.k_hydr)
     path = out or Path(f"hhc-out/test-{kind.value}.csv")
     _write_csv(program, path)
     info["file"] = str(path)
