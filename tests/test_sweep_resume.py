@@ -270,12 +270,15 @@ def test_ten_million_samples_are_refused_even_with_yes(tmp_path):
         ("tcp://127.0.0.1:1", "no Dask scheduler answered"),
     ],
 )
-def test_bad_scheduler_is_one_line(tmp_path, address, named):
+def test_bad_scheduler_is_one_line(tmp_path, address, named, monkeypatch):
+    # the unreachable address waits out the connect timeout: 1 s here instead of 10 s
+    monkeypatch.setattr("hhc.sweeps.runner.SCHEDULER_TIMEOUT_S", 1.0)
     with pytest.raises(InputError, match=named):
         client = connect_scheduler(address)
         client.close()
 
 
+@pytest.mark.slow  # waits out the 10 s connect timeout
 def test_unreachable_scheduler_in_the_cli_is_one_line_and_writes_nothing(tmp_path):
     sweep = _write(tmp_path, 4)
     res = subprocess.run(

@@ -64,8 +64,8 @@ class IdentifiedPlant(BaseModel):
     k_hydr_interval: list[float] = _interval()  # type: ignore[assignment]
     deadband: float = Field(ge=0, description="valve dead band, command units")
     deadband_interval: list[float] = _interval()  # type: ignore[assignment]
-    command_unit: str = Field("", description="the logger's valve command unit")
-    latency_s: float = Field(0.0, ge=0, description="height reading latency (not plant), s")
+    command_unit: str = Field(default="", description="the logger's valve command unit")
+    latency_s: float = Field(default=0.0, ge=0, description="height reading latency (not plant), s")
     covariance: list[list[float]] = Field(
         default_factory=list,
         description="covariance of the plant parameters in PLANT_PARAMETER_NAMES order",

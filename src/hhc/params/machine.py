@@ -30,7 +30,7 @@ def _field(
     le: float | None = None,
 ) -> Any:
     return Field(
-        default,
+        default=default,
         description=description,
         json_schema_extra={"unit": unit, "source": source},
         gt=gt,

@@ -47,14 +47,14 @@ class ParameterSpec(_Spec):
     (grid), or a ``low``/``high`` range (random). Values carry the key's unit."""
 
     path: str = Field(min_length=1, description="dotted scenario key, e.g. actuator.delay_s")
-    values: list[Any] | None = Field(None, min_length=1)
+    values: list[Any] | None = Field(default=None, min_length=1)
     start: float | None = None
     stop: float | None = None
-    count: int | None = Field(None, ge=1)
+    count: int | None = Field(default=None, ge=1)
     low: float | None = None
     high: float | None = None
     resolution: float | None = Field(
-        None, gt=0, description="round every value to a multiple of this"
+        default=None, gt=0, description="round every value to a multiple of this"
     )
 
 
@@ -76,8 +76,8 @@ class SweepSpec(_Spec):
         description="keys every point sets (dotted path = TOML value), e.g. plant.kind",
     )
     mode: Literal["grid", "random"] = "grid"
-    n_samples: int | None = Field(None, ge=1)
-    seed: int | None = Field(None, ge=0)
+    n_samples: int | None = Field(default=None, ge=1)
+    seed: int | None = Field(default=None, ge=0)
     parameters: list[ParameterSpec] = Field(min_length=1)
 
     @property
