@@ -255,7 +255,7 @@ def test_a_million_point_grid_needs_yes_and_shows_size_and_time(tmp_path):
 
 
 def test_ten_million_samples_are_refused_even_with_yes(tmp_path):
-    text = SWEEP.format(n="1e7", scenario="paper-blocks", extra="")
+    text = SWEEP.format(n="10000000", scenario="paper-blocks", extra="")
     (tmp_path / "big.toml").write_text(text, encoding="utf-8")
     with pytest.raises(InputError, match=r"10,000,000 points .* expected at most 5,000,000"):
         plan_sweep(*load_sweep(tmp_path / "big.toml"), confirmed=True)
