@@ -574,3 +574,16 @@ def test_valve_without_dead_band_other_rates(tmp_path):
     true_eff = 0.183 + 2 * 0.5 / (2 * m.pi * 9.0)
     assert abs(v.effective_delay_s - true_eff) < 0.03
     assert abs(v.k_hydr / 0.05 - 1) < 0.1
+
+
+def test_identified_machine_in_machine_and_model_commands(case, capsys, tmp_path):
+    """`hhc machine` shows the identified section; commands that need the physical model
+    (linearize, calibrate, operating-points) refuse an identified machine in one line."""
+    _, result, _, _ = case
+    path = result.write_machine_file(tmp_path)
+    code, stdout, _ = run(capsys, "machine", "--machine", str(path), "--json")
+    assert code == 0 and json.loads(stdout)["identified"]["pulse_log"].endswith("pulse.csv")
+    for cmd in ("linearize", "calibrate", "operating-points"):
+        code, _, err = run(capsys, cmd, "--machine", str(path))
+        assert code == 2 and "identified machine" in err, (cmd, err)
+        assert len(err.strip().splitlines()) == 1

@@ -78,6 +78,21 @@ def _machine(path: Path | None) -> MachineParams:
     return load_machine(path) if path is not None else MachineParams()
 
 
+def _physical_machine(path: Path | None, command: str) -> MachineParams:
+    """The machine for a command that needs the physical model (Eqs. 1-16): an identified
+    machine (``hhc identify``) has none, so it is refused with one line."""
+    params = _machine(path)
+    if params.identified is not None:
+        from hhc.errors import InputError
+
+        raise InputError(
+            f"machine file '{path}': an identified machine has no physical model for "
+            f"`hhc {command}` (its plant is the identified one); expected a machine file "
+            "of physical parameters, or use limits/simulate/compare/sweep/report"
+        )
+    return params
+
+
 def _print_json(obj: Any) -> None:
     from hhc.output import dumps_json
 

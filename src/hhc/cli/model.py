@@ -17,6 +17,7 @@ from hhc.cli.common import (
     JsonOption,
     MachineOption,
     _machine,
+    _physical_machine,
     _print_json,
     console,
 )
@@ -27,8 +28,12 @@ def machine(machine: MachineOption = None, json_out: JsonOption = False) -> None
     """List the machine parameters with their units and sources."""
     params = _machine(machine)
     rows = [{**row, "value": getattr(params, row["key"])} for row in MachineParams.describe()]
+    ident = None if params.identified is None else params.identified.model_dump()
     if json_out:
-        _print_json({"name": params.name, "parameters": rows})
+        out: dict = {"name": params.name, "parameters": rows}
+        if ident is not None:
+            out["identified"] = ident
+        _print_json(out)
         return
     table = Table(title=f"machine: {params.name}")
     for col in ("key", "value", "unit", "source", "description"):
@@ -38,6 +43,12 @@ def machine(machine: MachineOption = None, json_out: JsonOption = False) -> None
             row["key"], f"{row['value']:.6g}", row["unit"], row["source"], row["description"]
         )
     console.print(table)
+    if ident is not None:
+        console.print(
+            f"identified plant (hhc identify) from {ident['pulse_log']} and "
+            f"{ident['closed_loop_log']}: see `hhc limits --machine`; the physical keys above "
+            "are the paper's defaults, not used by that plant"
+        )
 
 
 def _modes_table(title: str, poles, zeros) -> Table:
@@ -70,7 +81,7 @@ def linearize(
     """Linearize the nonlinear model (Eqs. 1-16) at a header height: poles, zeros, gains, operating point."""
     from hhc.analysis.linearize import linearize as do_linearize
 
-    params = _machine(machine)
+    params = _physical_machine(machine, "linearize")
     lin = do_linearize(height, params, actuator=actuator.value)
     data = lin.to_dict()
     if json_out:
@@ -123,7 +134,7 @@ def calibrate(
     from hhc.analysis.calibration import calibrate as do_calibrate
     from hhc.output import check_out_file, replace_atomically
 
-    params = _machine(machine)
+    params = _physical_machine(machine, "calibrate")
     if write is not None:
         check_out_file(write, "--write")  # before the fit: writable, not a directory
     result = do_calibrate(params, height_m=height)
@@ -220,7 +231,7 @@ def operating_points(
     from hhc.plotting.limits import save_figure
     from hhc.plotting.operating_points import plot_operating_points
 
-    params = _machine(machine)
+    params = _physical_machine(machine, "operating-points")
     wanted = _heights(heights)
     with StagedOutput(out) as stage:  # checked before computing; replaced only when whole
         study = operating_point_study(wanted, params)
