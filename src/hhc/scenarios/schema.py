@@ -11,6 +11,7 @@ version, never a silent edit.
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from typing import Annotated, Any, Literal
 
@@ -19,6 +20,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    PrivateAttr,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -67,7 +69,7 @@ class PlantSpec(_Spec):
 
     kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
-        None,
+        default=None,
         gt=0,
         lt=1,
         description="what-if for kind = 'published': both zero pairs of Eq. (20) at this damping ratio "
@@ -89,9 +91,9 @@ class ActuatorSpec(_Spec):
     """Valve and cylinder (Eqs. 21-23). Unset limits mean none."""
 
     delay_s: NonNegFloat | None = Field(
-        None, description="transport delay T, s; default the machine's delay_s"
+        default=None, description="transport delay T, s; default the machine's delay_s"
     )
-    valve: bool = Field(False, description="include the second-order valve of Eq. (22)")
+    valve: bool = Field(default=False, description="include the second-order valve of Eq. (22)")
     current_limit_a: PositiveFloat | None = None
     velocity_limit_m_s: PositiveFloat | None = None
     dead_band_a: NonNegFloat = 0.0
@@ -101,7 +103,7 @@ class SensorSpec(_Spec):
     period_s: PositiveFloat | None = None
     noise_std_m: NonNegFloat = 0.0
     lowpass_cutoff_hz: PositiveFloat | None = None
-    seed: int = Field(0, ge=0, description="seed of the sensor noise")
+    seed: int = Field(default=0, ge=0, description="seed of the sensor noise")
 
 
 def _default(cls: type, name: str) -> Any:
@@ -118,12 +120,12 @@ class PreviewSpec(_Spec):
     lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
     sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
     noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
-    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_rate: float = Field(default=_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
     outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
-    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    median_window: int = Field(default=_default(TerrainSensor, "median_window"), ge=1)
     map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
     map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
-    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    map_bias_m: float = Field(default=_default(TerrainMap, "bias_m"), gt=-1, lt=1)
     gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
     gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
     latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
@@ -196,12 +198,13 @@ class ControllerSpec(_Spec):
     )
     tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
     period_s: PositiveFloat | None = Field(
-        None,
+        default=None,
         description="controller period, s (None: continuous gains; a sampled design takes "
         "its registry default)",
     )
     ms_max: PositiveFloat | None = Field(
-        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+        default=None,
+        description="peak sensitivity bound of the tuned designs (None: registry default)",
     )
 
     def design_settings(self) -> dict[str, Any]:
@@ -222,8 +225,8 @@ class ControllerSpec(_Spec):
 class ReferenceSpec(_Spec):
     """Header height set point above the ground, m; a step from ``height_m`` to ``step_to_m``."""
 
-    height_m: float = Field(0.2, ge=-1, le=5)
-    step_to_m: float | None = Field(None, ge=-1, le=5)
+    height_m: float = Field(default=0.2, ge=-1, le=5)
+    step_to_m: float | None = Field(default=None, ge=-1, le=5)
     step_at_s: NonNegFloat = 1.0
 
 
@@ -235,11 +238,11 @@ class BlocksTerrain(_Spec):
     """Trapezoidal test blocks (Figs. 13-15); geometry chosen, the paper gives none."""
 
     kind: Literal["blocks"]
-    height_m: float = Field(0.2, gt=-2, lt=2)
+    height_m: float = Field(default=0.2, gt=-2, lt=2)
     ramp_length_m: PositiveFloat = 1.0
     top_length_m: NonNegFloat = 2.0
     spacing_m: PositiveFloat = 10.0
-    count: int = Field(3, ge=1)
+    count: int = Field(default=3, ge=1)
     start_m: float = 5.0
 
 
@@ -278,7 +281,7 @@ class IsoTerrain(_Spec):
     kind: Literal["iso8608"]
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
     length_m: PositiveFloat = 500.0
-    seed: int = Field(0, ge=0)
+    seed: int = Field(default=0, ge=0)
     dx_m: PositiveFloat = 0.05
 
 
@@ -286,9 +289,14 @@ class CsvTerrain(_Spec):
     """A measured profile: CSV with distance and elevation columns (units in the header)."""
 
     kind: Literal["csv"]
-    path: str
+    path: str = Field(description="the CSV file; a relative path is relative to the scenario file")
     distance_unit: str | None = None
     elevation_unit: str | None = None
+    beyond_end: Literal["error", "hold"] = Field(
+        default="error",
+        description="a run whose header would pass the profile's last distance is an error, "
+        "or 'hold': the last elevation is held beyond it",
+    )
 
 
 TerrainSpec = Annotated[
@@ -309,7 +317,7 @@ class TravelSpec(_Spec):
 
     speed_m_s: NonNegFloat = 1.0
     header_only: bool = Field(
-        True,
+        default=True,
         description="tires on level ground, only the header follows the terrain (the block test)",
     )
     header_lead_m: NonNegFloat = 3.0
@@ -321,8 +329,8 @@ class SineSweepSpec(_Spec):
 
     frequencies_hz: list[PositiveFloat] = Field(min_length=1)
     amplitude_m: PositiveFloat = 0.01
-    settle_cycles: int = Field(4, ge=1)
-    measure_cycles: int = Field(6, ge=1)
+    settle_cycles: int = Field(default=4, ge=1)
+    measure_cycles: int = Field(default=6, ge=1)
     settle_min_s: NonNegFloat = 20.0
 
 
@@ -362,14 +370,25 @@ class ScenarioCase(_Spec):
     set: dict[str, Any] = Field(default_factory=dict)
 
 
+#: The value of ``duration_s`` that drives a CSV terrain to its end.
+PROFILE = "profile"
+
+
 class Scenario(_Spec):
     """One validated scenario (see the module docstring)."""
+
+    #: whether ``duration_s`` came from ``duration_s = "profile"`` (kept for the cases)
+    _duration_from_profile: bool = PrivateAttr(default=False)
 
     name: str = Field(min_length=1)
     version: int = Field(ge=1)
     description: str = ""
     experiment: Literal["time", "sine-sweep"] = "time"
-    duration_s: PositiveFloat = 60.0
+    duration_s: PositiveFloat = Field(
+        default=60.0,
+        description='run length, s; "profile" in the file: drive a CSV terrain to its end '
+        "(last distance - travel.start_m) / travel.speed_m_s",
+    )
     dt_s: PositiveFloat = 0.001
     band_m: PositiveFloat = 0.05
     machine: dict[str, Any] = Field(default_factory=dict)
@@ -405,6 +424,8 @@ class Scenario(_Spec):
         itself, under its own name, when it has none. ``overrides`` (``--set``) are applied
         after each case's own keys, so the command line wins."""
         base = self.model_dump(exclude={"cases"})
+        if self._duration_from_profile:  # each case drives its own profile at its own speed
+            base["duration_s"] = PROFILE
         if not self.cases:
             if not overrides:
                 return [(self.name, self)]
@@ -469,14 +490,53 @@ _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv
 
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
+    from_profile = data.get("duration_s") == PROFILE
+    if from_profile:
+        data = {**data, "duration_s": _profile_duration(data, source)}
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
+    scenario._duration_from_profile = from_profile
     from hhc.resources import check_scenario_size
 
     check_scenario_size(scenario, source)  # steps and samples, before anything is allocated
     return scenario
+
+
+def _profile_duration(data: dict[str, Any], source: str) -> float:
+    """The run length that drives the header over a CSV terrain to its last distance, s."""
+    try:  # the rest of the scenario first: terrain, travel and step as validated
+        trial = Scenario.model_validate({**data, "duration_s": 1.0})
+    except ValidationError as err:
+        raise InputError(validation_message(err, source)) from None
+    terrain, travel = trial.terrain, trial.travel
+    if not isinstance(terrain, CsvTerrain):
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' with terrain.kind = {terrain.kind!r}: "
+            "expected a CSV terrain (terrain.kind = 'csv') to take the length from, or a "
+            "duration in s"
+        )
+    if travel.speed_m_s <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' at travel.speed_m_s = "
+            f"{travel.speed_m_s:g}: expected a speed > 0 m/s to drive the profile"
+        )
+    from hhc.terrain.measured import read_terrain_csv
+
+    profile = read_terrain_csv(
+        terrain.path, distance_unit=terrain.distance_unit, elevation_unit=terrain.elevation_unit
+    )
+    end_m = float(profile.distance_m[-1])
+    length_m = end_m - travel.start_m
+    if length_m <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile': the profile ends at {end_m:g} m, before "
+            f"travel.start_m = {travel.start_m:g} m; expected a start inside the profile"
+        )
+    # whole steps that keep the header on the profile (1e-9: 300 m at 3 m/s is 100 s)
+    steps = math.floor(length_m / travel.speed_m_s / trial.dt_s + 1e-9)
+    return steps * trial.dt_s
 
 
 def parse_override(text: str) -> tuple[str, Any]:
