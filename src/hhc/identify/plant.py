@@ -45,6 +45,8 @@ __all__ = ["FrequencyResponse", "PlantFit", "frequency_response", "fit_plant", "
 #: Bands checked for excitation (Hz): below, around and above the modes of Eq. (20).
 BANDS_HZ = ((0.05, 0.3), (0.3, 1.0), (1.0, 1.6), (1.6, 2.5), (2.5, 4.0))
 _SNR_MIN = 4.0
+#: Largest damping ratio of a pole or zero pair of the fit (lightly damped modes).
+ZETA_MAX = 0.35
 
 
 @dataclass(frozen=True)
@@ -333,8 +335,10 @@ def _sort_pairs(theta: np.ndarray) -> np.ndarray:
 def fit_plant(frf: FrequencyResponse) -> PlantFit:
     """Least-squares fit of the Eq. (20) structure (see the module) to ``frf``."""
     f, g, sd = frf.frequency_hz, frf.response, frf.std
-    lo = [-np.inf, 0.05, 0.001, 0.05, 0.001, 0.05, -0.9, 0.05, -0.9, 0.0]
-    hi = [np.inf, 20.0, 1.5, 20.0, 1.5, 20.0, 1.5, 20.0, 1.5, 0.2]
+    # Eq. (20)'s structure: two LIGHTLY damped pole pairs and zero pairs (|zeta| <= 0.35);
+    # a broad pair would only model noise or the few low-frequency tones
+    lo = [-np.inf, 0.05, 0.001, 0.05, 0.001, 0.05, -ZETA_MAX, 0.05, -ZETA_MAX, 0.0]
+    hi = [np.inf, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 0.2]
 
     def res(th: np.ndarray) -> np.ndarray:
         r = (_model(th, f) - g) / sd
