@@ -99,10 +99,11 @@ class Design:
         p = path.freqresp(w)
         if self.pid is not None:
             return DelayedTF(self.pid.tf()).freqresp(w) * p
-        ts = self.period_s
+        ts, ss = self.period_s, self.statespace
+        assert ts is not None and ss is not None  # a design is a PID or a sampled state space
         z = np.exp(1j * w * ts)
         zoh = np.where(w > 0, (1.0 - np.exp(-1j * w * ts)) / (1j * w * ts), 1.0)
-        resp = np.asarray(self.statespace(z))  # shape (1, n_inputs, n_freq) or (n_freq,)
+        resp = np.asarray(ss(z))  # shape (1, n_inputs, n_freq) or (n_freq,)
         resp = resp.reshape(-1, w.size) if resp.ndim > 1 else resp[None, :]
         c_e = resp[0]
         c_w = resp[1] if resp.shape[0] > 1 else 0.0
@@ -171,13 +172,13 @@ class _SampledLoop:
 def _sampled_loop_stable(design: Design, plant: control.TransferFunction, delay_s: float) -> bool:
     """Closed-loop poles of the discretized plant, delay line and controller inside |z| < 1
     (a marginal hidden mode at z = 1, e.g. the Smith predictor's model integrator, is allowed)."""
-    ts = design.period_s
+    ts, ss = design.period_s, design.statespace
+    assert ts is not None and ss is not None  # only sampled designs come here
     n = round(delay_s / ts)
     pd = control.c2d(control.ss(plant), ts)
     plant_d = (
         control.ss(pd * control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=ts)) if n else control.ss(pd)
     )
-    ss = design.statespace
     # negative feedback closes u = -loop(u): the first controller input is e = -h, the second
     # (skyhook) w = +(h[k] - h[k-1]) / Ts, so the second channel carries -diff
     if ss.ninputs == 1:

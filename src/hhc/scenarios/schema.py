@@ -67,7 +67,7 @@ class PlantSpec(_Spec):
 
     kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
-        None,
+        default=None,
         gt=0,
         lt=1,
         description="what-if for kind = 'published': both zero pairs of Eq. (20) at this damping ratio "
@@ -89,9 +89,9 @@ class ActuatorSpec(_Spec):
     """Valve and cylinder (Eqs. 21-23). Unset limits mean none."""
 
     delay_s: NonNegFloat | None = Field(
-        None, description="transport delay T, s; default the machine's delay_s"
+        default=None, description="transport delay T, s; default the machine's delay_s"
     )
-    valve: bool = Field(False, description="include the second-order valve of Eq. (22)")
+    valve: bool = Field(default=False, description="include the second-order valve of Eq. (22)")
     current_limit_a: PositiveFloat | None = None
     velocity_limit_m_s: PositiveFloat | None = None
     dead_band_a: NonNegFloat = 0.0
@@ -101,7 +101,7 @@ class SensorSpec(_Spec):
     period_s: PositiveFloat | None = None
     noise_std_m: NonNegFloat = 0.0
     lowpass_cutoff_hz: PositiveFloat | None = None
-    seed: int = Field(0, ge=0, description="seed of the sensor noise")
+    seed: int = Field(default=0, ge=0, description="seed of the sensor noise")
 
 
 def _default(cls: type, name: str) -> Any:
@@ -118,12 +118,12 @@ class PreviewSpec(_Spec):
     lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
     sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
     noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
-    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_rate: float = Field(default=_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
     outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
-    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    median_window: int = Field(default=_default(TerrainSensor, "median_window"), ge=1)
     map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
     map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
-    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    map_bias_m: float = Field(default=_default(TerrainMap, "bias_m"), gt=-1, lt=1)
     gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
     gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
     latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
@@ -166,12 +166,12 @@ class ControllerSpec(_Spec):
     )
     tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
     period_s: PositiveFloat | None = Field(
-        None,
+        default=None,
         description="controller period, s (None: continuous gains; a sampled design takes "
         "its registry default)",
     )
     ms_max: PositiveFloat | None = Field(
-        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+        default=None, description="peak sensitivity bound of the tuned designs (None: registry default)"
     )
 
     def design_settings(self) -> dict[str, Any]:
@@ -192,8 +192,8 @@ class ControllerSpec(_Spec):
 class ReferenceSpec(_Spec):
     """Header height set point above the ground, m; a step from ``height_m`` to ``step_to_m``."""
 
-    height_m: float = Field(0.2, ge=-1, le=5)
-    step_to_m: float | None = Field(None, ge=-1, le=5)
+    height_m: float = Field(default=0.2, ge=-1, le=5)
+    step_to_m: float | None = Field(default=None, ge=-1, le=5)
     step_at_s: NonNegFloat = 1.0
 
 
@@ -205,11 +205,11 @@ class BlocksTerrain(_Spec):
     """Trapezoidal test blocks (Figs. 13-15); geometry chosen, the paper gives none."""
 
     kind: Literal["blocks"]
-    height_m: float = Field(0.2, gt=-2, lt=2)
+    height_m: float = Field(default=0.2, gt=-2, lt=2)
     ramp_length_m: PositiveFloat = 1.0
     top_length_m: NonNegFloat = 2.0
     spacing_m: PositiveFloat = 10.0
-    count: int = Field(3, ge=1)
+    count: int = Field(default=3, ge=1)
     start_m: float = 5.0
 
 
@@ -248,7 +248,7 @@ class IsoTerrain(_Spec):
     kind: Literal["iso8608"]
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
     length_m: PositiveFloat = 500.0
-    seed: int = Field(0, ge=0)
+    seed: int = Field(default=0, ge=0)
     dx_m: PositiveFloat = 0.05
 
 
@@ -260,7 +260,7 @@ class CsvTerrain(_Spec):
     distance_unit: str | None = None
     elevation_unit: str | None = None
     beyond_end: Literal["error", "hold"] = Field(
-        "error",
+        default="error",
         description="a run whose header would pass the profile's last distance is an error, "
         "or 'hold': the last elevation is held beyond it",
     )
@@ -284,7 +284,7 @@ class TravelSpec(_Spec):
 
     speed_m_s: NonNegFloat = 1.0
     header_only: bool = Field(
-        True,
+        default=True,
         description="tires on level ground, only the header follows the terrain (the block test)",
     )
     header_lead_m: NonNegFloat = 3.0
@@ -296,8 +296,8 @@ class SineSweepSpec(_Spec):
 
     frequencies_hz: list[PositiveFloat] = Field(min_length=1)
     amplitude_m: PositiveFloat = 0.01
-    settle_cycles: int = Field(4, ge=1)
-    measure_cycles: int = Field(6, ge=1)
+    settle_cycles: int = Field(default=4, ge=1)
+    measure_cycles: int = Field(default=6, ge=1)
     settle_min_s: NonNegFloat = 20.0
 
 
@@ -324,7 +324,7 @@ class Scenario(_Spec):
     description: str = ""
     experiment: Literal["time", "sine-sweep"] = "time"
     duration_s: PositiveFloat = Field(
-        60.0,
+        default=60.0,
         description='run length, s; "profile" in the file: drive a CSV terrain to its end '
         "(last distance - travel.start_m) / travel.speed_m_s",
     )
