@@ -171,7 +171,8 @@ class ControllerSpec(_Spec):
         "its registry default)",
     )
     ms_max: PositiveFloat | None = Field(
-        default=None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+        default=None,
+        description="peak sensitivity bound of the tuned designs (None: registry default)",
     )
 
     def design_settings(self) -> dict[str, Any]:

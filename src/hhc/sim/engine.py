@@ -42,7 +42,6 @@ import control
 import numpy as np
 
 from hhc.errors import InputError
-from hhc.params.machine import MachineParams
 from hhc.sim import kernel
 from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, integer_ratio
 from hhc.sim.plant import (
@@ -51,10 +50,9 @@ from hhc.sim.plant import (
     LinearPlant,
     NonlinearPlant,
     actuated,
-    linearized,
+    for_simulation,
     pack,
     pack_nonlinear,
-    published,
 )
 from hhc.sim.result import BatchResult, SimulationResult
 from hhc.terrain.profiles import Terrain
@@ -72,18 +70,17 @@ _PLANT_NAMES = (
 
 
 def as_plant(plant: Plant | control.LTI | str) -> Plant:
-    """``"published"`` (Eq. 20), ``"linearized"`` (Eqs. 17-19), ``"nonlinear"`` (Eqs. 1-16 of
-    the default machine at its default set point), a python-control system, or a plant."""
+    """A plant kind of the factory (:func:`hhc.models.plants.make_plant`: ``"published"``,
+    ``"linearized"``, ``"nonlinear"`` of the default machine at its set point, ...), a
+    python-control system, or a plant, packed for the kernel."""
     if isinstance(plant, (LinearPlant, NonlinearPlant)):
         return plant
     if isinstance(plant, str):
-        if plant == "published":
-            return published()
-        if plant == "linearized":
-            return linearized()
-        if plant == "nonlinear":
-            return NonlinearPlant(MachineParams())
-        raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
+        from hhc.models.plants import PLANT_KINDS, make_plant
+
+        if plant not in PLANT_KINDS:
+            raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
+        return for_simulation(make_plant(plant, warn=False))
     if isinstance(plant, control.LTI):
         return LinearPlant.from_control(plant)
     raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
