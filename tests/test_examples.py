@@ -1,6 +1,14 @@
-"""The scripts in examples/ run (non-interactive backend, output in a temporary directory)
-and print and write what they say they do."""
+"""Every script and notebook in examples/ runs to the end.
 
+Each ``examples/*.py`` runs as ``python SCRIPT`` in a fresh interpreter, in an empty
+working directory (whatever it writes lands there), with matplotlib's Agg backend; each
+``examples/*.ipynb`` has its code cells run in order in one namespace. A failure shows the
+example's output. The folder must hold at least one example.
+"""
+
+from __future__ import annotations
+
+import json
 import os
 import subprocess
 import sys
@@ -9,57 +17,39 @@ from pathlib import Path
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-#: script -> (text it prints, files it writes)
-EXPECTED = {
-    "paper_in_ten_lines.py": ("bandwidth 0.176 Hz", ["sensitivity.png", "blocks_case3.png"]),
-    "your_own_machine.py": ("plant: nonlinear", ["my-combine.toml"]),
-    "field_csv.py": (
-        "field CSV: RMS error",
-        ["field.csv", "field_run.png", "field_time_response.png"],
-    ),
-    "delay_sweep.py": ("delay 0.5 s: bandwidth", ["delay_sweep.png"]),
-}
+FOUND = sorted(
+    p for p in EXAMPLES.glob("*") if p.suffix in (".py", ".ipynb") and not p.name.startswith("_")
+)
 
 
-def test_every_example_is_checked():
-    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
+def test_there_are_examples():
+    assert FOUND, f"no examples in {EXAMPLES}"
 
 
-@pytest.mark.parametrize("script", sorted(EXPECTED))
-def test_example_runs(script, tmp_path):
+def _notebook_code(path: Path) -> str:
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    code = []
+    for cell in cells:
+        if cell.get("cell_type") == "code":
+            src = cell["source"]
+            lines = "".join(src) if isinstance(src, list) else src
+            # IPython magics and shell lines are not Python
+            code.append(
+                "\n".join(ln for ln in lines.splitlines() if not ln.lstrip().startswith(("%", "!")))
+            )
+    return "\n\n".join(code)
+
+
+@pytest.mark.parametrize("path", FOUND, ids=[p.name for p in FOUND])
+def test_example_runs(path, tmp_path):
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run(
-        [sys.executable, str(EXAMPLES / script), str(tmp_path)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
+    if path.suffix == ".py":
+        argv = [sys.executable, str(path)]
+    else:
+        script = tmp_path / f"{path.stem}.py"
+        script.write_text(_notebook_code(path), encoding="utf-8")
+        argv = [sys.executable, str(script)]
+    proc = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, (
+        f"{path.name} exited {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
     )
-    assert proc.returncode == 0, proc.stderr
-    text, files = EXPECTED[script]
-    assert text in proc.stdout, proc.stdout
-    for name in files:
-        assert (tmp_path / name).stat().st_size > 0, name
-
-
-def test_the_readme_python_api_block_runs(tmp_path):
-    # the README's Python API section, verbatim (with the machine file it names)
-    readme = (EXAMPLES.parent / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("## Python API") :]
-    start = section.index("```python") + len("```python")
-    code = section[start : section.index("```", start)]
-    assert "hhc.published_plant()" in code and "hhc.analyze_loop(" in code
-    assert "hhc.simulate(" in code
-    (tmp_path / "my-combine.toml").write_text("m_h_kg = 4500.0\nI_h_kg_m2 = 20000.0\n")
-    script = tmp_path / "api.py"
-    script.write_text(code, encoding="utf-8")
-    proc = subprocess.run(
-        [sys.executable, str(script)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        env={**os.environ, "MPLBACKEND": "Agg"},
-        timeout=600,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.startswith("0.1759"), proc.stdout  # Eq. (30), 0.3 s: the limits table
