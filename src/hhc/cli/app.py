@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from hhc.cli import compare, identify, limits, model, report, simulate, sweep
+from hhc.cli import compare, identify, limits, model, report, sensors, simulate, sweep
 from hhc.cli import show as show_cmd
 
 app = typer.Typer(
@@ -47,5 +47,6 @@ app.command()(simulate.simulate)
 app.command()(show_cmd.show)
 app.command()(compare.compare)
 app.command()(report.report)
+app.command()(sensors.sensors)
 sweep.register(app)
 identify.register(app)
