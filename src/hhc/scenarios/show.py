@@ -95,6 +95,59 @@ MEANINGS = {
     "terrain.slope": "slope of the ramp",
 }
 
+MEANINGS.update(
+    {
+        "controller.preview.dropout_max_gap_s": "longest gap of a forward-sensor dropout",
+        "controller.mpc": "tuning of the preview MPC of design mpc-preview (unset: the registry's)",
+        "controller.mpc.step_s": "MPC prediction grid (move-blocking step)",
+        "controller.mpc.preview_s": "MPC horizon beyond the delay",
+        "controller.mpc.rate_weight_s2": "MPC weight on command changes against the height error",
+        "controller.mpc.velocity_share": "share of the velocity limit the MPC plans with",
+        "controller.mpc.constrained": "false: the unconstrained LQ-preview variant of the cost",
+        "crop": "standing crop over the ground, seen by a lidar or ultrasonic forward sensor",
+        "crop.mean_height_m": "mean crop height above the ground",
+        "crop.height_std_m": "spread of the crop height",
+        "crop.correlation_m": "distance over which the crop height is correlated",
+        "crop.ground_return_share": "share of forward-sensor returns from the ground",
+        "crop.density_gain": "how crop density lowers the ground returns",
+        "crop.min_ground_return_share": "lowest share of ground returns",
+        "crop.stubble_height_m": "height of the stubble",
+        "crop.stubble_share": "share of returns from stubble",
+        "crop.seed": "seed of the crop",
+        "vibration": "vibration at the header accelerometer (knife drive, thresher, engine)",
+        "vibration.knife_frequency_hz": "knife drive frequency",
+        "vibration.knife_accel_m_s2": "knife drive acceleration amplitude",
+        "vibration.second_harmonic": "knife second harmonic, relative to the first",
+        "vibration.wander_share": "relative wander of the knife frequency",
+        "vibration.broadband_rms_m_s2": "broadband vibration, RMS",
+        "vibration.seed": "seed of the vibration",
+    }
+)
+
+
+def _comment_docs(model: type[BaseModel]) -> dict[str, str]:
+    """``#:`` comments written above a field in the schema's source, by field name."""
+    import inspect
+    import re
+
+    try:
+        lines = inspect.getsource(model).splitlines()
+    except (OSError, TypeError):
+        return {}
+    docs: dict[str, str] = {}
+    pending: list[str] = []
+    for line in lines:
+        text = line.strip()
+        if text.startswith("#:"):
+            pending.append(text[2:].strip())
+            continue
+        m = re.match(r"([A-Za-z_][A-Za-z0-9_]*)\s*:", text)
+        if m and pending:
+            docs[m.group(1)] = " ".join(pending)
+        pending = []
+    return docs
+
+
 #: Units by key suffix, longest first.
 _UNITS = (
     ("_m_s_per_m_per_s", "m/s per m/s"),
@@ -180,6 +233,7 @@ def _model_of(ann: Any) -> type[BaseModel] | None:
 
 def _rows(model: BaseModel, prefix: str) -> list[dict[str, Any]]:
     rows = []
+    comments = _comment_docs(type(model))
     for key, info in type(model).model_fields.items():
         if key in ("cases", "machine"):
             continue
@@ -188,16 +242,20 @@ def _rows(model: BaseModel, prefix: str) -> list[dict[str, Any]]:
         if isinstance(value, BaseModel):
             rows += _rows(value, path + ".")
             continue
-        if value is None and _model_of(info.annotation) is not None:
+        sub = _model_of(info.annotation)
+        if value is None and sub is not None:
             rows.append(
                 {
                     "key": path,
                     "value": None,
                     "unit": "",
                     "range": "a table or unset",
-                    "meaning": MEANINGS.get(path, info.description or ""),
+                    "meaning": info.description
+                    or MEANINGS.get(path, "")
+                    or (sub.__doc__ or "").strip().split("\n")[0],
                 }
             )
+            rows += _class_rows(sub, path + ".")  # the keys it would take, with defaults
             continue
         rows.append(
             {
@@ -205,7 +263,31 @@ def _rows(model: BaseModel, prefix: str) -> list[dict[str, Any]]:
                 "value": value,
                 "unit": unit_of(key),
                 "range": _range(info),
-                "meaning": info.description or MEANINGS.get(path, ""),
+                "meaning": info.description or MEANINGS.get(path) or comments.get(key, ""),
+            }
+        )
+    return rows
+
+
+def _class_rows(model: type[BaseModel], prefix: str) -> list[dict[str, Any]]:
+    """The keys of an unset table: their defaults (``None`` where a key is required)."""
+    rows = []
+    comments = _comment_docs(model)
+    for key, info in model.model_fields.items():
+        path = prefix + key
+        sub = _model_of(info.annotation)
+        if sub is not None:
+            rows += _class_rows(sub, path + ".")
+            continue
+        default = None if info.is_required() else info.get_default(call_default_factory=True)
+        rows.append(
+            {
+                "key": path,
+                "value": default,
+                "unit": unit_of(key),
+                "range": _range(info),
+                "meaning": (info.description or MEANINGS.get(path) or comments.get(key, ""))
+                + f" (default; the [{prefix.rstrip('.')}] table is unset)",
             }
         )
     return rows
