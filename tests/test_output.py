@@ -186,3 +186,17 @@ def test_json_safe_turns_non_finite_into_null():
     data = {"a": float("inf"), "b": [np.float64("nan"), np.int64(2), np.bool_(True)], "c": 1e308}
     assert json_safe(data) == {"a": None, "b": [None, 2, True], "c": 1e308}
     assert "Infinity" not in dumps_json(data)
+
+
+def test_a_killed_runs_staging_directory_is_removed_by_the_next_run(tmp_path):
+    out = tmp_path / "out"
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    stale = out / f".hhc-staging-{int(dead.stdout)}-abc"
+    stale.mkdir(parents=True)
+    (stale / "half.csv").write_text("1,2", encoding="utf-8")
+    with StagedOutput(out) as stage:
+        (stage.dir / "a.txt").write_text("a", encoding="utf-8")
+        stage.commit()
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]

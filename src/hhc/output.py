@@ -137,6 +137,21 @@ def _fsync_file(path: Path) -> None:
         os.close(fd)
 
 
+def _remove_stale_staging(out: Path) -> None:
+    """Remove staging directories left by runs that were killed (their process is gone)."""
+    for entry in out.glob(".hhc-staging-*"):
+        parts = entry.name.split("-")
+        pid = int(parts[2]) if len(parts) > 3 and parts[2].isdigit() else None
+        if pid is None or pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(entry, ignore_errors=True)
+        except PermissionError:
+            pass  # another user's live process
+
+
 class StagedOutput:
     """A run's output, staged and moved into ``out`` only on success.
 
@@ -163,7 +178,8 @@ class StagedOutput:
     def __enter__(self) -> StagedOutput:
         self._existed = self.out.exists()
         self.out.mkdir(parents=True, exist_ok=True)
-        self._dir = Path(tempfile.mkdtemp(prefix=".hhc-staging-", dir=self.out))
+        _remove_stale_staging(self.out)
+        self._dir = Path(tempfile.mkdtemp(prefix=f".hhc-staging-{os.getpid()}-", dir=self.out))
         self._staged_root = self._dir
         return self
 
