@@ -72,7 +72,13 @@ class CaseResult:
                 p95_error_m=None if r.diverged else float(np.percentile(np.abs(r.error_m), 95)),
                 share_outside_band=m.share_outside_band,
                 share_in_band=1.0 - m.share_outside_band,
-                max_command_step_m_s=float(np.max(np.abs(np.diff(u)))) if u.size > 1 else 0.0,
+                max_command_step_m_s=(
+                    None
+                    if r.diverged  # a blown-up command has no step size worth stating
+                    else float(np.max(np.abs(np.diff(u))))
+                    if u.size > 1
+                    else 0.0
+                ),
                 band_m=r.band_m,
                 strikes=strikes.count,
                 strike_positions_m=[float(x) for x in strikes.x_m[:20]],
