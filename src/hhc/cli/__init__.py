@@ -21,8 +21,10 @@ __all__ = ["app", "main"]
 
 
 def _show_warning(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
-    """A warning as one line on stderr: ``hhc: warning: ...``."""
-    print(f"hhc: warning: {message}", file=sys.stderr)
+    """A plant warning as one line on stderr: ``hhc: warning: ...``; numerical warnings
+    (e.g. numpy's on a diverging run, which is reported as such) are not shown."""
+    if isinstance(category, type) and issubclass(category, PlantWarning):
+        print(f"hhc: warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -38,9 +40,9 @@ def main(argv: list[str] | None = None) -> None:
             warnings.simplefilter("default", PlantWarning)
             warnings.showwarning = _show_warning
             # the command line as typed, for the report's provenance (ctx.obj)
-        status = command.main(
-            args=argv, prog_name="hhc", standalone_mode=False, obj={"argv": list(argv)}
-        )
+            status = command.main(
+                args=argv, prog_name="hhc", standalone_mode=False, obj={"argv": list(argv)}
+            )
         if isinstance(status, int) and status:  # typer.Exit(code) returns its code here
             sys.exit(status)
     except typer.Exit as exc:
