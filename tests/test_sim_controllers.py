@@ -126,18 +126,25 @@ def test_lqg_runs_stable_over_blocks(lqg):
     assert np.max(np.abs(res.error_m[res.t_s > 30.0])) < 0.01  # and settled after them
 
 
-def test_feedforward_alone_is_the_plant_response_delayed_by_t():
-    """Zero controller (PI kp = ki = 0): h = P(z) applied to u_ff shifted by T / dt = 300 samples."""
+@pytest.mark.parametrize("period_s", [None, 0.001])
+def test_feedforward_alone_is_the_plant_response_delayed_by_t(period_s):
+    """Zero controller (PI kp = ki = 0): h = P applied to u_ff delayed by T = 300 samples.
+
+    A continuous controller (period_s None) reads u_ff linear between its samples (the
+    continuous python-control response, which interpolates linearly, is then exact); a
+    controller sampled every step holds it (the ZOH discretization is then exact)."""
     step = StepConfig(duration_s=8.0)
-    loop = prepare(published(), ControllerConfig.pi(0.0, 0.0), DELAY, step=step)
+    loop = prepare(published(), ControllerConfig.pi(0.0, 0.0, period_s=period_s), DELAY, step=step)
     t = loop.t_s
     u_ff = 0.05 * np.sin(2.0 * np.pi * 0.4 * t) * (t < 4.0) + 0.02 * (t >= 5.0)
     res = loop.run(feedforward_m_s=u_ff)
-    p_d = control.c2d(published().to_control(), step.dt_s, method="zoh")
+    plant = published().to_control()
+    if period_s is not None:
+        plant = control.c2d(plant, step.dt_s, method="zoh")
     shifted = np.r_[np.zeros(300), u_ff[:-300]]
-    h = control.forced_response(p_d, t, shifted).outputs
+    h = control.forced_response(plant, t, shifted).outputs
     assert np.max(np.abs(h)) > 0.02
-    assert np.max(np.abs(res.h_m - h)) < 1e-9
+    assert np.max(np.abs(res.h_m - h)) < (1e-9 if period_s else 1e-8)
     # the command is u_ff up to the current conversion k_hydr (u_ff / k_hydr)
     np.testing.assert_allclose(res.l_c_dot_cmd_m_s, u_ff, rtol=1e-15, atol=1e-18)
 
@@ -282,10 +289,17 @@ def test_bad_lti_matrices_are_refused(a, b, c, d, match):
 
 
 def test_bad_lti_settings_and_feedforward_are_refused():
+    # an lti period that does not divide the step runs (sampled at its own period)
     sys = control.ss([[1.0]], [[1e-4]], [[1.0]], [[0.1]], dt=0.0015)
-    with pytest.raises(InputError, match="integer multiple") as info:
-        prepare(
-            "published", ControllerConfig.from_statespace(sys), DELAY, step=StepConfig(dt_s=1e-3)
+    prepare("published", ControllerConfig.from_statespace(sys), DELAY, step=StepConfig(dt_s=1e-3))
+    with pytest.raises(InputError, match="period_s") as info:
+        ControllerConfig(
+            kind="lti",
+            lti_a=((1.0,),),
+            lti_b=((1.0,),),
+            lti_c=((1.0,),),
+            lti_d=((0.0,),),
+            period_s=0.0,
         )
     _one_line(info)
     for bad in (

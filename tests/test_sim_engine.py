@@ -26,7 +26,12 @@ from hhc.sim.plant import actuated
 from hhc.sim.reference import ReferenceLoop, reference_response
 from hhc.terrain import Step, TrapezoidBlocks, Travel
 
-#: Tolerance of the cross-check against solve_ivp (the brief's 1e-4 m).
+#: Tolerance of the cross-check against the continuous loop (solve_ivp, method of steps)
+#: where no limit or dead band switches inside a step: the engine is 4th order, 1e-10 m
+#: at 1 ms (tests/test_sim_accuracy.py); 1e-8 m leaves room for the reference's rtol.
+TOL_SMOOTH_M = 1e-8
+#: With saturations and the valve dead band switching inside steps (not located: a kink
+#: inside a step costs order): the brief's 1e-4 m.
 TOL_M = 1e-4
 EQ30 = ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI)
 DELAY = ActuatorConfig(delay_s=paper.DELAY_S)
@@ -36,23 +41,38 @@ def _step(t, at_s=1.0, height_m=0.1):
     return np.where(np.asarray(t) >= at_s, height_m, 0.0)
 
 
+def _as_engine_reads(fn, at_s, dt_s=1e-3):
+    """A step reference as the engine reads it (at the grid, linear in between: a ramp
+    over the step before ``at_s``), for the continuous reference; and its corners."""
+    return (
+        lambda t: (
+            float(fn(round(t / dt_s) * dt_s))
+            if abs(t - at_s) > dt_s
+            else float(np.interp(t, (at_s - dt_s, at_s), (fn(at_s - dt_s), fn(at_s))))
+        )
+    ), (at_s - dt_s, at_s)
+
+
 def test_exact_delay_step_matches_method_of_steps():
     plant = published()
     duration = 20.0
     res = simulate(
         plant, EQ30, DELAY, step=StepConfig(duration_s=duration, dt_s=1e-3), reference_m=_step
     )
+    ref, corners = _as_engine_reads(_step, 1.0)
     t, h = reference_response(
         plant.a,
         plant.b,
         plant.c,
         ReferenceLoop(kp=paper.EQ30_KP, ki=paper.EQ30_KI, delay_s=0.3),
         duration,
-        lambda t: float(_step(t)),
+        ref,
+        t_eval=res.t_s,
+        corners_s=corners,
     )
     assert not res.diverged
     np.testing.assert_allclose(res.t_s, t, atol=1e-12)
-    assert np.max(np.abs(res.h_m - h)) < TOL_M
+    assert np.max(np.abs(res.h_m - h)) < TOL_SMOOTH_M
     # the delay is really there: nothing moves until the step plus T
     moved = np.nonzero(np.abs(res.h_m) > 1e-12)[0][0]
     assert res.t_s[moved] == pytest.approx(1.0 + 0.3 + 1e-3, abs=1.5e-3)
@@ -75,6 +95,8 @@ def test_exact_delay_blocks_match_method_of_steps():
         terrain=blocks,
         travel=travel,
     )
+    # the blocks' corners in time (ramps of 1 m at 2 m/s)
+    corners = [x / 2.0 for x in (4.0, 5.0, 7.0, 8.0, 16.0, 17.0, 19.0, 20.0)]
     t, h = reference_response(
         plant.a,
         plant.b,
@@ -83,8 +105,10 @@ def test_exact_delay_blocks_match_method_of_steps():
         duration,
         lambda t: 0.2,
         lambda t: float(blocks.elevation_m(2.0 * t)),
+        t_eval=res.t_s,
+        corners_s=corners,
     )
-    assert np.max(np.abs(res.h_m - h)) < TOL_M
+    assert np.max(np.abs(res.h_m - h)) < TOL_SMOOTH_M
     assert np.max(res.ground_m) == pytest.approx(0.15)
     assert res.metrics.max_abs_error_m > 0.05  # the loop does not follow 0.15 m blocks at 2 m/s
 
@@ -98,6 +122,7 @@ def test_valve_limits_dead_band_match_method_of_steps():
     duration = 10.0
     ref = lambda t: _step(t, 0.5, 0.3)
     res = simulate(plant, EQ30, act, step=StepConfig(duration_s=duration), reference_m=ref)
+    ref_c, corners = _as_engine_reads(ref, 0.5)
     t, h = reference_response(
         plant.a,
         plant.b,
@@ -112,7 +137,9 @@ def test_valve_limits_dead_band_match_method_of_steps():
             valve_damping=0.7,
         ),
         duration,
-        lambda t: float(ref(t)),
+        ref_c,
+        t_eval=res.t_s,
+        corners_s=corners,
     )
     assert np.max(np.abs(res.h_m - h)) < TOL_M
     # the velocity limit is active in this run
@@ -159,17 +186,25 @@ def test_p_dead_zone_settles_without_chattering():
     assert plain.valve_reversals(after_s=15.0) > 100
 
 
-@pytest.mark.parametrize(
-    "controller, sensor",
-    [
-        (ControllerConfig.pi(0.1482, 0.018, period_s=0.0015), SensorConfig()),
-        (EQ30, SensorConfig(period_s=0.0025)),
-    ],
-)
-def test_period_not_a_multiple_of_the_step_is_refused(controller, sensor):
-    with pytest.raises(InputError, match="integer multiple") as info:
-        prepare("published", controller, DELAY, sensor, StepConfig(dt_s=1e-3))
-    assert "\n" not in str(info.value)
+def test_periods_need_not_divide_the_step():
+    """An ECU at 1.5 ms and a sensor at 2.5 ms on a 1 ms step: each holds its own period."""
+    res = simulate(
+        "published",
+        ControllerConfig.pi(0.1482, 0.018, period_s=0.0015),
+        DELAY,
+        SensorConfig(period_s=0.0025),
+        StepConfig(duration_s=3.0, dt_s=1e-3),
+        reference_m=_step,
+    )
+    cmd = res.l_c_dot_cmd_m_s
+    # the command recorded at t_k is the one of the last sample at or before t_k
+    last = np.floor(res.t_s / 0.0015 + 1e-9)
+    same = last[1:] == last[:-1]
+    assert np.all(cmd[1:][same] == cmd[:-1][same])
+    assert np.abs(np.diff(cmd)).max() > 0
+    meas_last = np.floor(res.t_s / 0.0025 + 1e-9)
+    same = meas_last[1:] == meas_last[:-1]
+    assert np.all(res.h_measured_m[1:][same] == res.h_measured_m[:-1][same])
 
 
 def test_controller_period_multiple_is_accepted_and_holds_the_command():
@@ -304,9 +339,18 @@ def test_sensor_sample_and_hold_and_pid_runs():
     assert np.std((res.h_measured_m - res.h_m)[-5000:]) < 0.002
 
 
-def test_delay_not_a_multiple_of_the_step_is_refused():
-    with pytest.raises(InputError, match="delay_s"):
-        prepare("published", EQ30, ActuatorConfig(delay_s=0.3005), step=StepConfig(dt_s=1e-3))
+def test_delay_below_the_step_is_refused_for_a_continuous_controller():
+    with pytest.raises(InputError, match="delay_s") as info:
+        prepare("published", EQ30, ActuatorConfig(delay_s=0.0005), step=StepConfig(dt_s=1e-3))
+    assert "\n" not in str(info.value)
+    # any delay >= dt runs, and a sampled controller takes any delay
+    prepare("published", EQ30, ActuatorConfig(delay_s=0.3005), step=StepConfig(dt_s=1e-3))
+    prepare(
+        "published",
+        ControllerConfig.pi(0.1482, 0.018, period_s=0.01),
+        ActuatorConfig(delay_s=0.0005),
+        step=StepConfig(dt_s=1e-3),
+    )
 
 
 def test_to_control_accepts_labels_with_dots():

@@ -213,6 +213,7 @@ def test_matches_method_of_steps_with_actuator_nonlinearities_and_tire_ground():
         lambda s: float(ref(s)),
         ground_m=lambda s: float(blocks.elevation_m(travel.positions_m(s)[0])),
         tire_ground_m=(ground.z_front_m, ground.z_rear_m),
+        tire_dt_s=0.01,
     )
     assert np.ptp(h) > 0.3 and np.ptp(res.theta_rad) > 0.01
     np.testing.assert_allclose(res.t_s[::10], t, atol=1e-12)

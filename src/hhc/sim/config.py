@@ -88,14 +88,23 @@ class ControllerConfig:
     tracking_time_s : float
         Back-calculation tracking time constant, s.
     period_s : float or None
-        Controller sample period, s; None means the integration step. Must be an integer
-        multiple of the step. Required for kind "lti" (the period of its matrices).
+        Controller timing, s. None or 0 (kinds p, pi, pid): a continuous controller, its
+        integrator and derivative filter integrated with the plant (the default: the
+        continuous loop the paper analyses). > 0: sampled every ``period_s`` and held,
+        as on an ECU (typically 0.01-0.02 s); need not be a multiple of the step.
+        Required for kind "lti" (the period of its matrices).
     lti_a, lti_b, lti_c, lti_d : tuple of tuple of float
         Kind "lti" only: the discrete matrices A (n, n), B (n, m), C (1, n), D (1, m),
         m = 1 or 2 inputs, n >= 0 states; units: u in m/s, e in m, w_abs in m/s.
         Empty for the other kinds. Stored as tuples so the settings stay hashable.
     name : str
         A label (kind "lti": e.g. "lqg", "smith"); empty: the kind.
+    lti_anti_windup : tuple of float
+        Kind "lti" only: the gain L (n) through which the applied command (after the
+        current and velocity limits and the dead band) corrects the state at each
+        sample, x+ = A x + B y + L (u_applied - u): the input column of the controller's
+        own command in its observer or predictor, plus any back-calculation of its
+        integrator. Empty: none (the state evolves linearly whatever the actuator does).
 
     The gains, derivative filter, anti-windup and tracking time are ignored by kind "lti".
     """
@@ -114,6 +123,7 @@ class ControllerConfig:
     lti_c: tuple[tuple[float, ...], ...] = ()
     lti_d: tuple[tuple[float, ...], ...] = ()
     name: str = ""
+    lti_anti_windup: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -131,7 +141,7 @@ class ControllerConfig:
         check_number("dead_zone_m", self.dead_zone_m, low=0.0)
         check_number("tracking_time_s", self.tracking_time_s, low=0.0, strict=True)
         if self.period_s is not None:
-            check_number("controller period_s", self.period_s, low=0.0, strict=True)
+            check_number("controller period_s", self.period_s, low=0.0)
         if self.kind == "lti":
             self._check_lti()
         elif self.lti_a or self.lti_b or self.lti_c or self.lti_d:
@@ -145,9 +155,10 @@ class ControllerConfig:
             raise InputError(
                 f"{label}: dead_zone_m = {self.dead_zone_m!r}; expected 0 (no dead zone with kind 'lti')"
             )
-        if self.period_s is None:
+        if self.period_s is None or self.period_s <= 0.0:
             raise InputError(
-                f"{label}: period_s = None; expected the sample period of its discrete matrices, s"
+                f"{label}: period_s = {self.period_s!r}; expected the sample period of its discrete "
+                "matrices, s (> 0)"
             )
         mats = {}
         for key in ("a", "b", "c", "d"):
@@ -179,6 +190,18 @@ class ControllerConfig:
                 raise InputError(
                     f"{label}: {key.upper()} has shape {got}; expected {shape} (A n x n, B n x m, C 1 x n, D 1 x m)"
                 )
+
+    def anti_windup_gain(self) -> np.ndarray:
+        """Kind "lti": the anti-windup gain L as an array (n,), or an empty array."""
+        if self.kind != "lti" or not self.lti_anti_windup:
+            return np.zeros(0)
+        gain = np.array(self.lti_anti_windup, dtype=float)
+        if gain.shape != (self.n_states,) or not np.all(np.isfinite(gain)):
+            raise InputError(
+                f"lti controller {self.name!r}: lti_anti_windup has {gain.size} entries (or "
+                f"non-finite ones); expected {self.n_states} finite numbers"
+            )
+        return gain
 
     @property
     def lti_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -222,7 +245,7 @@ class ControllerConfig:
             or 2 (e in m, w_abs in m/s); output the velocity command, m/s. A 1-D ``b``
             is a column, a 1-D ``c`` or ``d`` a row.
         period_s : float
-            Sample period of the matrices, s (an integer multiple of the integration step).
+            Sample period of the matrices, s (independent of the integration step).
         name : str
             A label.
         """
@@ -354,7 +377,7 @@ class ActuatorConfig:
     k_hydr_m_s_A : float
         Eq. (23) gain, m/s per A (Table I: 0.032).
     delay_s : float
-        Transport delay T, s (Section III-A: 0.3). Must be an integer multiple of dt_s.
+        Transport delay T, s (Section III-A: 0.3); any value >= 0 (continuous controller: 0 or >= dt_s).
     valve : bool
         Include the Eq. (22) valve dynamics.
     valve_bandwidth_hz, valve_damping : float

@@ -34,6 +34,7 @@ A precomputed feedforward command (look-ahead, m/s) adds to the controller's out
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -44,15 +45,15 @@ import numpy as np
 from hhc.errors import InputError
 from hhc.params.machine import MachineParams
 from hhc.sim import kernel
-from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, integer_ratio
+from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
 from hhc.sim.plant import (
     PLANT_LINEAR_RK4,
     PLANT_LINEAR_ZOH,
     LinearPlant,
     NonlinearPlant,
     actuated,
+    discretize,
     linearized,
-    pack,
     pack_nonlinear,
     published,
 )
@@ -60,7 +61,15 @@ from hhc.sim.result import BatchResult, SimulationResult
 from hhc.terrain.profiles import Terrain
 from hhc.terrain.travel import GroundSeries, Travel
 
-__all__ = ["Loop", "prepare", "simulate", "as_plant", "Reference"]
+__all__ = [
+    "Loop",
+    "prepare",
+    "simulate",
+    "as_plant",
+    "Reference",
+    "controller_period_s",
+    "sensor_period_s",
+]
 
 Reference = float | np.ndarray | Callable[[np.ndarray], np.ndarray]
 
@@ -104,16 +113,10 @@ class Loop:
     actuator: ActuatorConfig
     sensor: SensorConfig
     step: StepConfig
-    dims: np.ndarray
-    pp: np.ndarray
-    ctrl: np.ndarray
-    act: np.ndarray
-    ctrl_every: int
-    sensor_every: int
-    sensor_a: float
-    delay_steps: int
+    plant_rec: kernel.PlantRec
+    controller_rec: kernel.ControllerRec
+    actuator_rec: kernel.ActuatorRec
     initial_state: tuple[float, ...]
-    lti: np.ndarray | None = None
 
     # --- inputs -----------------------------------------------------------------------
     @cached_property
@@ -147,8 +150,22 @@ class Loop:
             )
 
     @property
+    def continuous(self) -> bool:
+        """True if the controller is continuous (its states integrated with the plant)."""
+        return self.controller_rec.period == 0.0
+
+    @property
+    def sensor_period_s(self) -> float:
+        """The height sensor's sample period, s (0: exact and continuous)."""
+        return self.actuator_rec.sensor_period
+
+    @property
     def n_sensor_samples(self) -> int:
-        return self.step.n_steps // self.sensor_every + 1
+        """Noise samples a run draws: one per sensor sample (plus one spare)."""
+        ps = self.actuator_rec.sensor_period
+        if ps == 0.0:
+            return 1
+        return int(math.floor(self.step.n_steps * self.step.dt_s / ps * (1 + 1e-12))) + 2
 
     def reference_series(self, reference_m: Reference | None) -> np.ndarray:
         """The reference height above ground at every sample, m (None: :meth:`default_reference_m`)."""
@@ -224,6 +241,31 @@ class Loop:
             )
         return np.ascontiguousarray(ff)
 
+    def run_record(
+        self,
+        h_ref: np.ndarray,
+        ground_h: np.ndarray,
+        ground_w: np.ndarray,
+        noise: np.ndarray,
+        noise_w: np.ndarray | None,
+        ff: np.ndarray | None,
+        h0: float,
+    ) -> kernel.RunRec:
+        """The kernel's record of one run's inputs (:class:`hhc.sim.kernel.RunRec`)."""
+        return kernel.RunRec(
+            int(self.step.n_steps),
+            float(self.step.dt_s),
+            h_ref,
+            ground_h,
+            np.ascontiguousarray(ground_w, dtype=np.float64),
+            np.ascontiguousarray(noise, dtype=np.float64),
+            np.zeros(0) if noise_w is None else np.ascontiguousarray(noise_w, dtype=np.float64),
+            np.zeros(0) if ff is None else ff,
+            float(h0),
+            np.asarray(self.initial_state, dtype=np.float64),
+            float(self.step.divergence_bound_m),
+        )
+
     # --- runs -------------------------------------------------------------------------
     def run(
         self,
@@ -273,21 +315,9 @@ class Loop:
         )
         n = self.step.n_steps
         out = np.empty((kernel.N_CHANNELS, n + 1))
-        run = kernel.run_loop_nonlinear if self.nonlinear else kernel.run_loop
         ff = self.feedforward_series(feedforward_m_s)
         noise_h, noise_w = self._noise(seed)
-        n_rec, div = run(
-            self.dims,
-            self.pp,
-            self.ctrl,
-            self.lti,
-            self.act,
-            self.ctrl_every,
-            self.sensor_every,
-            self.sensor_a,
-            self.delay_steps,
-            n,
-            self.step.dt_s,
+        rec = self.run_record(
             h_ref,
             np.ascontiguousarray(ground.z_header_m),
             self._ground_inputs(ground),
@@ -295,9 +325,9 @@ class Loop:
             noise_w,
             ff,
             h0,
-            self.x0,
-            self.step.divergence_bound_m,
-            out,
+        )
+        n_rec, div = kernel.run_loop(
+            self.plant_rec, self.controller_rec, self.actuator_rec, rec, out
         )
         return SimulationResult(
             t_s=ground.t_s[:n_rec],
@@ -356,32 +386,32 @@ class Loop:
         metrics = np.empty((n_runs, len(kernel.METRIC_NAMES)))
         diverged_at = np.empty(n_runs)
         n_w = len(self.plant.ground_inputs)
-        x0 = self.x0
         chunk = max(1, min(chunk_runs, n_runs))
         g_h_buf = np.empty((chunk, n + 1))
         g_w_buf = np.empty((chunk, n + 1, n_w))
         noise_buf = np.empty((chunk, self.n_sensor_samples))
-        noise_w_buf = np.empty((chunk, self.n_sensor_samples)) if self.measures_velocity else None
-        ff_buf = np.empty((chunk, n + 1)) if has_ff else None
+        noise_w_buf = np.empty((chunk, self.n_sensor_samples if self.measures_velocity else 0))
+        ff_buf = np.empty((chunk, n + 1 if has_ff else 0))
         h0_buf = np.empty(chunk)
+        shared = self.run_record(h_ref, h_ref, np.zeros((n + 1, n_w)), np.zeros(1), None, None, 0.0)
         for lo in range(0, n_runs, chunk):
             hi = min(n_runs, lo + chunk)
-            g_h, g_w, noise, h0s = (
+            g_h, g_w, noise, noise_w, ff, h0s = (
                 g_h_buf[: hi - lo],
                 g_w_buf[: hi - lo],
                 noise_buf[: hi - lo],
+                noise_w_buf[: hi - lo],
+                ff_buf[: hi - lo],
                 h0_buf[: hi - lo],
             )
-            noise_w = None if noise_w_buf is None else noise_w_buf[: hi - lo]
-            ff = None if ff_buf is None else ff_buf[: hi - lo]
             for i in range(lo, hi):
                 ground = self.ground_series(terrains[i], travel)
                 g_h[i - lo] = ground.z_header_m
                 g_w[i - lo] = self._ground_inputs(ground)
                 noise[i - lo], noise_w_i = self._noise(seeds[i])
-                if noise_w is not None:
+                if noise_w_i is not None:
                     noise_w[i - lo] = noise_w_i
-                if ff is not None:
+                if has_ff:
                     f = feedforwards[i]
                     ff[i - lo] = 0.0 if f is None else self.feedforward_series(f)
                 if self.nonlinear:
@@ -392,30 +422,17 @@ class Loop:
                         if initial_height_m is None
                         else initial_height_m
                     )
-            if not np.all(h0s == h0s[0]):
-                # the kernel shares one datum per call; shift each run's ground instead
-                g_h -= (h0s - h0s[0])[:, None]
             m, d = kernel.run_batch(
-                self.dims,
-                self.pp,
-                self.ctrl,
-                self.lti,
-                self.act,
-                self.ctrl_every,
-                self.sensor_every,
-                self.sensor_a,
-                self.delay_steps,
-                n,
-                self.step.dt_s,
-                h_ref,
+                self.plant_rec,
+                self.controller_rec,
+                self.actuator_rec,
+                shared,
                 g_h,
                 g_w,
                 noise,
                 noise_w,
                 ff,
-                float(h0s[0]),
-                x0,
-                self.step.divergence_bound_m,
+                np.ascontiguousarray(h0s),
                 band_m,
                 kernel.numba_threads(),
             )
@@ -437,17 +454,23 @@ def prepare(
     ----------
     plant : LinearPlant, NonlinearPlant, python-control LTI or str
         See :func:`as_plant`. A :class:`~hhc.sim.plant.NonlinearPlant` is always integrated
-        by RK4 at ``step.dt_s`` (``step.plant_kind`` applies to linear plants only).
+        by RK4 (``step.plant_kind`` applies to linear plants only).
     controller, actuator, sensor, step
         Settings (:mod:`hhc.sim.config`); defaults: the paper's loop (delay 0.3 s, no valve
-        dynamics or limits, ideal sensor, 60 s at 1 ms).
+        dynamics or limits, exact continuous sensor, continuous PI, 60 s at 1 ms).
+
+    Timing (see :mod:`hhc.sim.kernel`): ``controller.period_s`` 0 (or None, the default,
+    for P/PI/PID) is a continuous controller, > 0 a sampled one (kind "lti" always); the
+    period need not divide ``dt_s``. ``sensor.period_s`` None is the exact continuous
+    height unless the sensor has noise or a low-pass (or a two-input lti controller reads
+    the velocity noise): then it is sampled every step, as before the timing was a choice.
 
     Raises
     ------
     InputError
-        If the controller or sensor period or the delay is not an integer multiple of the
-        integration step (for kind "lti": the period of its matrices), or the plant has
-        direct feedthrough to the height.
+        If a continuous controller has a delay 0 < T < dt_s, a continuous PID has no
+        derivative filter, a continuous sensor has noise, or the plant has direct
+        feedthrough to the height.
     """
     plant = as_plant(plant)
     actuator = actuator or ActuatorConfig()
@@ -458,37 +481,111 @@ def prepare(
         raise InputError(
             f"plant {plant.name}: D = {plant.d[0, 0]!r}; expected a strictly proper plant (D = 0)"
         )
-    ctrl_every = integer_ratio("controller period_s", controller.period_s or dt, dt)
-    sensor_every = integer_ratio("sensor period_s", sensor.period_s or dt, dt)
-    delay_steps = 0 if actuator.delay_s == 0 else integer_ratio("delay_s", actuator.delay_s, dt)
     if step.plant_kind not in (PLANT_LINEAR_ZOH, PLANT_LINEAR_RK4):
         raise InputError(
             f"plant_kind = {step.plant_kind!r}: expected {PLANT_LINEAR_ZOH} or {PLANT_LINEAR_RK4}"
         )
+    period = controller_period_s(controller)
+    delay = float(actuator.delay_s)
+    if period == 0.0 and 0.0 < delay < dt * (1.0 - 1e-9):
+        raise InputError(
+            f"delay_s = {delay!r} s with a continuous controller: expected 0 or at least the "
+            f"integration step dt_s = {dt!r} s (or a sampled controller, period_s > 0)"
+        )
+    if period == 0.0 and controller.kind == "pid" and controller.derivative_filter_s <= 0.0:
+        raise InputError(
+            "derivative_filter_s = 0 with a continuous PID: expected a filter time constant > 0 s"
+        )
+    sensor_period = sensor_period_s(sensor, controller, dt)
     valve_omega = actuator.valve_omega_rad_s if actuator.valve else None
     if isinstance(plant, NonlinearPlant):
-        dims, pp, x0 = pack_nonlinear(plant, valve_omega, actuator.valve_damping)
+        _, pp, x0 = pack_nonlinear(plant, valve_omega, actuator.valve_damping)
+        e0 = np.zeros((0, 0))
+        z0 = np.zeros(0)
+        prec = kernel.PlantRec(
+            kernel.PLANT_NONLINEAR_RK4, e0, z0, e0, e0, z0, e0, z0, z0, 0.0, z0, 0.0, z0, pp
+        )
     else:
         sys = actuated(plant, valve_omega, actuator.valve_damping)
-        dims, pp = pack(sys, step.plant_kind, dt)
+        ad, bd, ed = discretize(sys, dt)
+        c_h = np.ascontiguousarray(sys.c_out[0], dtype=np.float64)
+
+        def c(a: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(a, dtype=np.float64)
+
+        prec = kernel.PlantRec(
+            int(step.plant_kind),
+            c(sys.a),
+            c(sys.b[:, 0]),
+            c(sys.e),
+            c(ad.T),
+            c(bd[:, 0]),
+            c(ed.T),
+            c_h,
+            c(sys.c_out[1]),
+            float(sys.d_out[1, 0]),
+            c(c_h @ sys.a),
+            float(c_h @ sys.b[:, 0]),
+            c(c_h @ sys.e),
+            np.zeros(0),
+        )
         x0 = (0.0,) * sys.n_states
+    packed = controller.packed()
+    lti = controller.packed_lti()
+    crec = kernel.ControllerRec(
+        int(packed[0]),
+        float(packed[1]),
+        float(packed[2]),
+        float(packed[3]),
+        float(packed[4]),
+        float(packed[5]),
+        int(packed[6]),
+        float(packed[7]),
+        float(period),
+        np.zeros(0) if lti is None else lti,
+        np.ascontiguousarray(controller.anti_windup_gain(), dtype=np.float64),
+    )
+    act = actuator.packed()
+    arec = kernel.ActuatorRec(
+        float(act[0]),
+        float(act[1]),
+        float(act[2]),
+        float(act[3]),
+        delay,
+        float(sensor_period),
+        float(sensor.filter_coefficient(sensor_period)) if sensor_period > 0.0 else 0.0,
+    )
     return Loop(
         plant=plant,
         controller=controller,
         actuator=actuator,
         sensor=sensor,
         step=step,
-        dims=dims,
-        pp=pp,
-        ctrl=controller.packed(),
-        lti=controller.packed_lti(),
-        act=actuator.packed(),
-        ctrl_every=ctrl_every,
-        sensor_every=sensor_every,
-        sensor_a=sensor.filter_coefficient(sensor_every * dt),
-        delay_steps=delay_steps,
+        plant_rec=prec,
+        controller_rec=crec,
+        actuator_rec=arec,
         initial_state=x0,
     )
+
+
+def controller_period_s(controller: ControllerConfig) -> float:
+    """The controller's sample period as the kernel runs it, s: 0 for a continuous
+    controller (``period_s`` None or 0, kinds p, pi, pid), else ``period_s``."""
+    return 0.0 if controller.period_s is None else float(controller.period_s)
+
+
+def sensor_period_s(sensor: SensorConfig, controller: ControllerConfig, dt_s: float) -> float:
+    """The height sensor's sample period as the kernel runs it, s (0: exact, continuous).
+
+    ``period_s`` None is the exact height, unless the sensor has noise, a low-pass or a
+    velocity noise that a two-input lti controller reads: such a sensor is sampled every
+    step ``dt_s`` (white noise has no continuous-time reading)."""
+    if sensor.period_s is not None:
+        return float(sensor.period_s)
+    reads_w = controller.n_inputs == 2 and sensor.velocity_noise_std_m_s > 0.0
+    if sensor.noise_std_m > 0.0 or sensor.lowpass_cutoff_hz is not None or reads_w:
+        return float(dt_s)
+    return 0.0
 
 
 def simulate(

@@ -1,50 +1,63 @@
-"""The compiled fixed-step closed loop: sensor -> controller -> actuator -> exact delay -> plant.
+"""The compiled closed loop: sensor -> controller -> actuator -> exact delay -> plant.
 
 This is the time-domain loop of Fig. 2 with the hydraulics of Eqs. (21)-(23) (the delay of
-Eq. (23) exact, as a ring buffer, not a Pade approximation) and the controllers of
+Eq. (23) exact, any positive value, not a Pade approximation) and the controllers of
 Section III-A (P with a position dead zone) and Section IV (PI of Eqs. 30-31, PID), or a
 discrete LTI controller (kind "lti": LQG, Smith predictor, skyhook on the header's
 absolute vertical velocity), plus an optional precomputed feedforward (look-ahead).
 
-Everything here works on flat float64 arrays so that it compiles with numba
-(``@njit(cache=True)``) and runs in batches (``prange``). The model (the packed plant and
-settings) is read-only; the state, the delay buffer and the controller memory are local
-arrays of each run, so runs are independent and deterministic.
+Timing
+------
+The controller is either **continuous** (``ControllerRec.period = 0``: its states, the
+integrator and the derivative filter, are integrated with the plant in the same RK4
+stages) or **sampled** (``period > 0``: an ECU that samples at t = j period and holds its
+command; the period need not divide the step). The height sensor is exact and continuous
+(``sensor_period = 0``) or sampled and held at its own period. Outputs are recorded at
+the grid t = k dt; between grid points the integrator takes sub-steps that end at every
+instant where an input of the plant or controller jumps or kinks: sensor and controller
+samples, and the delayed images t + T of earlier such instants. So every RK4 sub-step
+sees smooth inputs and keeps its 4th order.
 
-Layouts
+The delayed command u(t - T) is read from a history of nodes (t, v-, v+, dv-, dv+): the
+command and its time derivative on both sides, recorded at every grid point and at every
+sub-step end where the command jumps or kinks. Between nodes it is the cubic Hermite
+interpolant (4th order), so the delay T may be any positive value (continuous mode:
+T = 0 or T >= dt). A kink at a node (a reference or terrain corner, a sensor sample)
+is propagated to its delayed images for three generations (a jump makes a kink in the
+height one delay later, that kink a jump in the second derivative, and so on), after
+which it is below the method's order. Not located: the instants where the saturations,
+the valve dead band, the P dead zone or the clamping anti-windup switch inside a step
+(a kink or jump there costs order: see the README's accuracy section).
+
+Records
 -------
-plant ``dims = [kind, n, n_w]``, ``pp`` see :func:`hhc.sim.plant.pack`.
-controller ``ctrl = [kind, kp, ki, kd, t_filter, dead_zone, anti_windup, t_track]``; a
-discrete LTI controller (kind "lti") comes as ``lti = [n, m, A (n*n), B (n*m), C (n),
-D (m)]`` row-major, m = 1 (input e) or 2 (e, w_abs), else ``lti`` is None. Its state lives
-in an array of the run, allocated once before the loop.
-feedforward ``ff``: the velocity command added to the controller output (m/s), one value
-per step, read at controller samples, or None.
-actuator ``act = [k_hydr, current_limit, dead_band, velocity_limit]``.
-Recorded channels are the rows ``CH_*`` of ``out`` (shape (N_CHANNELS, n_steps + 1)).
+The kernel reads four typed records (numba named tuples), built by :mod:`hhc.sim.engine`:
+:class:`PlantRec`, :class:`ControllerRec`, :class:`ActuatorRec` (actuator, delay and
+sensor) and :class:`RunRec` (one run's inputs). A new controller or sensor option is a
+field in one of them. They are read-only; the state, the history and the controller memory
+are local arrays of each run, so runs are independent and deterministic.
 
-The optional inputs (``lti``, ``noise_w``, ``ff``) are None when absent: numba compiles
-one specialization per None-ness and prunes the branches of the absent ones, so the
-loops of the kinds p, pi, pid without feedforward are the code they were before these
-inputs existed (unused but compiled branches in the step loop cost 10 % there, measured).
+Recorded channels are the rows ``CH_*`` of ``out`` (shape (N_CHANNELS, n_steps + 1)).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba import njit, prange, types
-from numba.extending import overload
+from numba import njit, prange
 
 from hhc.models.kinematics import gamma_of_l_c
 from hhc.models.multibody import PARAM_NAMES, tip_height_scalar, velocity_rhs_scalar
 
 __all__ = [
+    "PlantRec",
+    "ControllerRec",
+    "ActuatorRec",
+    "RunRec",
     "run_loop",
-    "run_loop_nonlinear",
-    "run_any",
     "run_batch",
     "loop_metrics",
     "strike_indices",
@@ -77,11 +90,16 @@ _P_ZETA_H = PARAM_NAMES.index("zeta_h")
 _P_L_INS = PARAM_NAMES.index("l_ins")
 _P_L_F = PARAM_NAMES.index("l_f")
 
-#: Plant kind of :func:`run_loop_nonlinear` (the linear kinds are in :mod:`hhc.sim.plant`).
+#: Plant kinds: linear (exact ZOH on held full steps, else RK4), linear RK4, nonlinear RK4.
+PLANT_LINEAR_ZOH = 0
+PLANT_LINEAR_RK4 = 1
 PLANT_NONLINEAR_RK4 = 2
 
 #: States below this magnitude are set to zero (far below any physical resolution).
 _TINY = 1e-200
+#: Kinks are propagated to delayed images up to this generation (0: a jump).
+_MAX_GEN = 2
+_NO_GEN = 99
 
 METRIC_NAMES = (
     "rms_error_m",
@@ -96,36 +114,84 @@ METRIC_NAMES = (
 )
 
 
-@njit(cache=True)
-def _derivative(kind, a, b, e, x, u, w, dx):
-    """dx/dt of the continuous plant (kind PLANT_LINEAR_RK4); nonlinear plants branch here."""
-    n = x.shape[0]
-    for i in range(n):
-        s = b[i] * u
-        for j in range(n):
-            s += a[i, j] * x[j]
-        for j in range(w.shape[0]):
-            s += e[i, j] * w[j]
-        dx[i] = s
+class PlantRec(NamedTuple):
+    """The plant as the kernel reads it.
+
+    Linear kinds: dx/dt = A x + B u + E w, h_abs = c_h x, actual cylinder velocity
+    c_v x + d_v u, d/dt h_abs = c_hd x + d_hd u + e_hd w; ``ad_t``, ``bd``, ``ed_t`` the
+    exact ZOH matrices of one step dt (transposed Ad, Ed), used on held full steps.
+    Nonlinear kind: ``nl`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi, *multibody
+    parameters] (:func:`hhc.sim.plant.pack_nonlinear`); the matrices are empty.
+    """
+
+    kind: int
+    a: np.ndarray
+    b: np.ndarray
+    e: np.ndarray
+    ad_t: np.ndarray
+    bd: np.ndarray
+    ed_t: np.ndarray
+    c_h: np.ndarray
+    c_v: np.ndarray
+    d_v: float
+    c_hd: np.ndarray
+    d_hd: float
+    e_hd: np.ndarray
+    nl: np.ndarray
 
 
-@njit(cache=True)
-def _rk4_step(kind, a, b, e, x, u, w, dt, k1, k2, k3, k4, tmp):
-    """Classic RK4 with u and w held over the step (kind PLANT_LINEAR_RK4 and nonlinear plants)."""
-    n = x.shape[0]
-    _derivative(kind, a, b, e, x, u, w, k1)
-    for i in range(n):
-        tmp[i] = x[i] + 0.5 * dt * k1[i]
-    _derivative(kind, a, b, e, tmp, u, w, k2)
-    for i in range(n):
-        tmp[i] = x[i] + 0.5 * dt * k2[i]
-    _derivative(kind, a, b, e, tmp, u, w, k3)
-    for i in range(n):
-        tmp[i] = x[i] + dt * k3[i]
-    _derivative(kind, a, b, e, tmp, u, w, k4)
-    for i in range(n):
-        xi = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        x[i] = xi if abs(xi) > _TINY else 0.0
+class ControllerRec(NamedTuple):
+    """The controller: ``kind`` 0 P, 1 PI, 2 PID, 3 lti; ``period`` 0 continuous, else the
+    sample period, s; ``aw`` 0 none, 1 clamping, 2 back-calculation; ``lti`` = [n, m, A,
+    B, C, D] row-major (empty unless kind lti), ``aw_lti`` = the gain vector L (n) through
+    which the applied command enters the lti controller's state (anti-windup; empty: none):
+    x+ = A x + B y + L (u_applied - u)."""
+
+    kind: int
+    kp: float
+    ki: float
+    kd: float
+    t_filt: float
+    dead_zone: float
+    aw: int
+    t_track: float
+    period: float
+    lti: np.ndarray
+    aw_lti: np.ndarray
+
+
+class ActuatorRec(NamedTuple):
+    """Valve chain (k_hydr m/s/A, current limit A, dead band A, velocity limit m/s), the
+    transport delay (s), and the height sensor: sample period (0: exact, continuous) and
+    low-pass coefficient a of y_k = a y_{k-1} + (1 - a) m_k."""
+
+    k_hydr: float
+    i_lim: float
+    dead_band: float
+    v_lim: float
+    delay: float
+    sensor_period: float
+    sensor_a: float
+
+
+class RunRec(NamedTuple):
+    """One run: ``n_steps`` steps of ``dt`` s; reference, ground under the header tip and
+    feedforward (m/s, empty: none) at every grid point, linear in between; tire ground
+    ``ground_w`` (n_steps + 1, n_w); sensor noise per sensor sample (height m, velocity
+    m/s; ``noise_w`` empty unless a two-input lti controller reads it); ``h0`` the height
+    datum of a linear plant; ``x0`` the initial state; divergence ``bound`` m."""
+
+    n_steps: int
+    dt: float
+    h_ref: np.ndarray
+    ground_h: np.ndarray
+    ground_w: np.ndarray
+    noise: np.ndarray
+    noise_w: np.ndarray
+    ff: np.ndarray
+    h0: float
+    x0: np.ndarray
+    bound: float
 
 
 @njit(cache=True)
@@ -177,7 +243,7 @@ def _command(
     """One controller sample: error -> valve current -> velocity command (Eqs. 21-23).
 
     Scalars in, scalars out (no array arguments, so the call costs nothing per step).
-    ``ff`` (m/s, or None) is added to the controller output; anti-windup sees the sum.
+    ``ff`` (m/s) is added to the controller output; anti-windup sees the sum.
     Returns ``(v_cmd, current, integral, d_term, meas_prev)``.
     """
     in_zone = abs(err) <= dead_zone
@@ -187,7 +253,7 @@ def _command(
             meas_prev = meas
         d_term = (t_filt * d_term - kd * (meas - meas_prev)) / (t_filt + t_ctrl)
         meas_prev = meas
-    u = _plus(kp * e_c + integral + d_term, ff)
+    u = kp * e_c + integral + d_term + ff
     v_cmd, current, i_raw = _valve_chain(u, k_hydr, i_lim, dead_band, v_lim)
     if c_kind >= 1 and not in_zone:
         # saturation flags, not u_sat != u: k_hydr (u / k_hydr) need not round to u
@@ -233,27 +299,6 @@ def _lti_sample(lti, xc, xcn, err, w_meas):
     return u
 
 
-@njit(cache=True)
-def _controller_params(ctrl, act, ctrl_every, dt):
-    """The packed controller and actuator as scalars (module docstring): (c_kind, kp, ki, kd,
-    t_filt, dead_zone, aw, t_track, k_hydr, i_lim, dead_band, v_lim, t_ctrl)."""
-    return (
-        int(ctrl[0]),
-        ctrl[1],
-        ctrl[2],
-        ctrl[3],
-        ctrl[4],
-        ctrl[5],
-        int(ctrl[6]),
-        ctrl[7],
-        act[0],
-        act[1],
-        act[2],
-        act[3],
-        ctrl_every * dt,
-    )
-
-
 @njit(cache=True, inline="always")
 def _sense(h, noise_k, first, meas, sensor_a):
     """One height-sensor sample: the reading h + noise through the sensor's first-order
@@ -263,108 +308,212 @@ def _sense(h, noise_k, first, meas, sensor_a):
 
 
 @njit(cache=True, inline="always")
-def _controller_sample(
-    lti,
-    xc,
-    xcn,
-    err,
-    meas,
-    w_meas,
-    ff_k,
-    first,
-    integral,
-    d_term,
-    meas_prev,
-    c_kind,
-    kp,
-    ki,
-    kd,
-    t_filt,
-    dead_zone,
-    aw,
-    t_track,
-    k_hydr,
-    i_lim,
-    dead_band,
-    v_lim,
-    t_ctrl,
-):
-    """One controller sample, the lti controller or the P/PI/PID of :func:`_command`:
-    returns ``(v_cmd, current, integral, d_term, meas_prev)``."""
-    if lti is not None:
-        u_c = _plus(_lti_sample(lti, xc, xcn, err, w_meas), ff_k)
-        v_cmd, current, _ = _valve_chain(u_c, k_hydr, i_lim, dead_band, v_lim)
-        return v_cmd, current, integral, d_term, meas_prev
-    return _command(
-        err,
-        meas,
-        first,
-        integral,
-        d_term,
-        meas_prev,
-        c_kind,
-        kp,
-        ki,
-        kd,
-        t_filt,
-        dead_zone,
-        aw,
-        t_track,
-        k_hydr,
-        i_lim,
-        dead_band,
-        v_lim,
-        t_ctrl,
-        ff_k,
+def _lin(arr, k, f):
+    """arr linear between grid samples: the value at t_k + f dt (f in [0, 1])."""
+    if f == 0.0:
+        return arr[k]
+    return arr[k] + f * (arr[k + 1] - arr[k])
+
+
+@njit(cache=True, inline="always")
+def _slope(arr, k, f, dt, left):
+    """d/dt of :func:`_lin` at t_k + f dt; at a grid point (f = 0) the left or right slope."""
+    n = arr.shape[0]
+    if f == 0.0 and left:
+        return 0.0 if k == 0 else (arr[k] - arr[k - 1]) / dt
+    if k + 1 >= n:
+        return 0.0
+    return (arr[k + 1] - arr[k]) / dt
+
+
+@njit(cache=True, error_model="numpy")
+def _plant_rhs(P, R, k, f, x, u_p, dx):
+    """dx/dt of the plant at t_k + f dt with the actual (delayed) command ``u_p``."""
+    dt = R.dt
+    n = x.shape[0]
+    if P.kind == PLANT_NONLINEAR_RK4:
+        nl = P.nl
+        valve = nl[0] != 0.0
+        p = nl[7:]
+        zf = _lin(R.ground_w[:, 0], k, f)
+        zr = _lin(R.ground_w[:, 1], k, f)
+        zfd = _slope(R.ground_w[:, 0], k, f, dt, False)
+        zrd = _slope(R.ground_w[:, 1], k, f, dt, False)
+        if valve:
+            w = nl[1]
+            zeta = nl[2]
+            l_c_dot = x[0]
+            dx[0] = x[1]
+            dx[1] = w * w * (u_p - x[0]) - 2.0 * zeta * w * x[1]
+        else:
+            l_c_dot = u_p
+            dx[0] = 0.0
+            dx[1] = 0.0
+        d0, d1, d2, d3, d4 = velocity_rhs_scalar(
+            x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, p
+        )
+        dx[2] = d0
+        dx[3] = d1
+        dx[4] = d2
+        dx[5] = d3
+        dx[6] = d4
+        return
+    nw = R.ground_w.shape[1]
+    for i in range(n):
+        s = P.b[i] * u_p
+        for j in range(n):
+            s += P.a[i, j] * x[j]
+        for j in range(nw):
+            s += P.e[i, j] * _lin(R.ground_w[:, j], k, f)
+        dx[i] = s
+
+
+@njit(cache=True, error_model="numpy")
+def _height(P, R, k, f, x):
+    """Header tip height above the ground under it at t_k + f dt, m; and h_abs (tip height
+    in the level frame, for the divergence check: deviation for linear plants)."""
+    zh = _lin(R.ground_h, k, f)
+    if P.kind == PLANT_NONLINEAR_RK4:
+        tip = tip_height_scalar(x[2], x[3], x[4], P.nl[7:])
+        return tip - zh, tip
+    h_abs = 0.0
+    for j in range(x.shape[0]):
+        h_abs += P.c_h[j] * x[j]
+    return R.h0 + h_abs - zh, h_abs
+
+
+@njit(cache=True, error_model="numpy")
+def _height_rate(P, R, k, f, x, u_p, left):
+    """d/dt of the height above ground at t_k + f dt with the actual command ``u_p``
+    (the tip's absolute vertical velocity minus the ground's; left or right slopes)."""
+    dt = R.dt
+    zhd = _slope(R.ground_h, k, f, dt, left)
+    return _tip_rate(P, R, k, f, x, u_p) - zhd
+
+
+@njit(cache=True, error_model="numpy")
+def _tip_rate(P, R, k, f, x, u_p):
+    """The header tip's absolute vertical velocity, m/s (what an IMU on the header reads)."""
+    if P.kind == PLANT_NONLINEAR_RK4:
+        nl = P.nl
+        l_c_dot = x[0] if nl[0] != 0.0 else u_p
+        return tip_rate_scalar(x[2], x[3], x[4], x[5], x[6], l_c_dot, nl[7:])
+    s = P.d_hd * u_p
+    for j in range(x.shape[0]):
+        s += P.c_hd[j] * x[j]
+    for j in range(R.ground_w.shape[1]):
+        s += P.e_hd[j] * _lin(R.ground_w[:, j], k, f)
+    return s
+
+
+@njit(cache=True, error_model="numpy")
+def _ctrl_cont(C, A, R, k, f, h, meas, xi, xf):
+    """The continuous P/PI/PID at t_k + f dt: returns (v_cmd, current, u, active, dxi, dxf,
+    e, in_zone): the command after the valve chain, the current, the raw output, whether the
+    chain passes du/dt (not saturated, outside the dead band), the controller states'
+    rates, the error and whether it is inside the dead zone."""
+    r = _lin(R.h_ref, k, f)
+    e = r - meas
+    in_zone = C.dead_zone > 0.0 and abs(e) <= C.dead_zone
+    e_c = 0.0 if in_zone else e
+    d = 0.0
+    dxf = 0.0
+    if C.kind == 2:
+        d = -C.kd * (meas - xf) / C.t_filt
+        dxf = (meas - xf) / C.t_filt
+    u = C.kp * e_c + xi + d
+    if R.ff.shape[0] > 0:
+        u += _lin(R.ff, k, f)
+    v_cmd, current, i_raw = _valve_chain(u, A.k_hydr, A.i_lim, A.dead_band, A.v_lim)
+    saturated = abs(i_raw) > A.i_lim or abs(A.k_hydr * current) > A.v_lim
+    active = not saturated and (A.dead_band == 0.0 or abs(current) > A.dead_band)
+    dxi = 0.0
+    if C.kind >= 1 and not in_zone:
+        if C.aw == 1:
+            if not (saturated and e * u > 0.0):
+                dxi = C.ki * e
+        elif C.aw == 2:
+            u_sat = _clip(A.k_hydr * current, A.v_lim) if saturated else u
+            dxi = C.ki * e + (u_sat - u) / C.t_track
+        else:
+            dxi = C.ki * e
+    return v_cmd, current, u, active, dxi, dxf, e, in_zone
+
+
+@njit(cache=True, error_model="numpy")
+def _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_p, left):
+    """(v, dv/dt, current) of the continuous controller at t_k + f dt on one side."""
+    x = y[:n]
+    h, _ = _height(P, R, k, f, x)
+    m = h if sens_cont else meas
+    v, current, u, active, dxi, dxf, e, in_zone = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
+    if not active:
+        return v, 0.0, current
+    dm = _height_rate(P, R, k, f, x, u_p, left) if sens_cont else 0.0
+    de = _slope(R.h_ref, k, f, R.dt, left) - dm
+    du = dxi + (0.0 if in_zone else C.kp * de)
+    if C.kind == 2:
+        du += -C.kd * (dm - dxf) / C.t_filt
+    if R.ff.shape[0] > 0:
+        du += _slope(R.ff, k, f, R.dt, left)
+    return v, du, current
+
+
+@njit(cache=True, error_model="numpy")
+def _hist(tau, left, eps, ht, hva, hvb, hda, hdb, ptr):
+    """The recorded command at time ``tau`` (left or right limit at a node): cubic Hermite
+    between nodes. ``ptr`` = [count, q, pending]: q the node starting the interval read
+    last (reads move forward in time, so the search is a few steps)."""
+    cnt = ptr[0]
+    cap = ht.shape[0]
+    q = ptr[1]
+    if left:
+        while q + 1 < cnt and ht[(q + 1) % cap] < tau - eps:
+            q += 1
+        while q > cnt - cap and q > 0 and ht[q % cap] >= tau - eps:
+            q -= 1
+    else:
+        while q + 1 < cnt and ht[(q + 1) % cap] <= tau + eps:
+            q += 1
+        while q > cnt - cap and q > 0 and ht[q % cap] > tau + eps:
+            q -= 1
+    ptr[1] = q
+    i0 = q % cap
+    if q + 1 >= cnt:
+        return hvb[i0]
+    i1 = (q + 1) % cap
+    t0 = ht[i0]
+    hh = ht[i1] - t0
+    s = (tau - t0) / hh
+    if s <= 0.0:
+        return hvb[i0]
+    if s >= 1.0:
+        return hva[i1]
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2.0 * s3 - 3.0 * s2 + 1.0) * hvb[i0]
+        + (s3 - 2.0 * s2 + s) * hh * hdb[i0]
+        + (-2.0 * s3 + 3.0 * s2) * hva[i1]
+        + (s3 - s2) * hh * hda[i1]
     )
 
 
-@njit(cache=True, inline="always")
-def _delay_line(ring, slot, v_cmd):
-    """Put step k's command into its ring slot and take the command of step k - delay_steps
-    from the next slot (zero before t = T); returns (next slot, that command)."""
-    ring[slot] = v_cmd
-    slot += 1
-    if slot == ring.size:
-        slot = 0
-    return slot, ring[slot]
-
-
-@njit(cache=True, inline="always")
-def _record(out, k, h, h_ref_k, ground_k, meas, v_cmd, v, current):
-    """The channels both loops record at step k (the nonlinear one adds pitch and heave)."""
-    out[CH_H, k] = h
-    out[CH_H_REF, k] = h_ref_k
-    out[CH_GROUND, k] = ground_k
-    out[CH_ERROR, k] = h_ref_k - h
-    out[CH_H_MEAS, k] = meas
-    out[CH_V_CMD, k] = v_cmd
-    out[CH_V, k] = v
-    out[CH_CURRENT, k] = current
-
-
-def _row(a, r):
-    """``a[r]``, or None for ``a`` None (compiled: see the overload below)."""
-    return None if a is None else a[r]
-
-
-@overload(_row)
-def _row_overload(a, r):
-    if isinstance(a, types.NoneType):
-        return lambda a, r: None
-    return lambda a, r: a[r]
-
-
-def _plus(u, v):
-    """``u + v``, or ``u`` for ``v`` None (compiled: see the overload below)."""
-    return u if v is None else u + v
-
-
-@overload(_plus)
-def _plus_overload(u, v):
-    if isinstance(v, types.NoneType):
-        return lambda u, v: u
-    return lambda u, v: u + v
+@njit(cache=True)
+def _push(t, va, vb, da, db, gen, ht, hva, hvb, hda, hdb, hgen, ptr):
+    """Append a history node (t, v-, v+, dv-, dv+, generation)."""
+    cnt = ptr[0]
+    cap = ht.shape[0]
+    if cnt - ptr[1] >= cap - 1 or cnt - ptr[2] >= cap - 1:
+        raise RuntimeError("hhc kernel: the delay history overflowed its buffer")
+    i = cnt % cap
+    ht[i] = t
+    hva[i] = va
+    hvb[i] = vb
+    hda[i] = da
+    hdb[i] = db
+    hgen[i] = gen
+    ptr[0] = cnt + 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -386,505 +535,370 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     )
 
 
-@njit(cache=True)
-def run_loop(
-    dims,
-    pp,
-    ctrl,
-    lti,
-    act,
-    ctrl_every,
-    sensor_every,
-    sensor_a,
-    delay_steps,
-    n_steps,
-    dt,
-    h_ref,
-    ground_h,
-    ground_w,
-    noise,
-    noise_w,
-    ff,
-    initial_height_m,
-    x0,
-    bound_m,
-    out,
-):
-    """Run one closed loop for ``n_steps`` steps, recording ``out[CH_*, k]`` at t = k dt.
-
-    ``x0`` is the initial state as a tuple: its length (the plant order) is then part of
-    the argument type, so numba compiles one specialization per order with the state
-    loops of known length (unrolled: about 1.5x faster), and caches it.
-    ``noise`` (height, m) and ``noise_w`` (absolute tip velocity, m/s; given only for a
-    two-input lti controller, else None: then w_abs is not measured) hold one value per
-    sensor sample; ``ff`` (m/s, or None) one per step, added to the controller output at
-    controller samples and held. ``lti`` is the packed lti controller or None.
-
-    The absolute tip velocity of a two-input lti controller is d/dt (C x) = C (A x + B u
-    + E w) of the continuous plant (through the valve, if any) at t = k dt, with the
-    input held over the step before (the left limit: u and the ground rate can jump at a
-    step; at k = 0 the plant is at rest, u = 0).
-    Returns ``(n_recorded, diverged)``: with divergence, samples ``0 .. n_recorded - 1``
-    are valid and the height deviation left +-``bound_m`` at ``t = n_recorded * dt``.
-    """
-    kind = dims[0]
-    n = len(x0)
-    nw = dims[2]
-    o = 0
-    a = pp[o : o + n * n].reshape((n, n))
-    o += n * n
-    b = pp[o : o + n]
-    o += n
-    e = pp[o : o + n * nw].reshape((n, nw))
-    o += n * nw
-    # ZOH steps read the transposes (contiguous columns of Ad, Ed)
-    a_t = np.ascontiguousarray(a.T)
-    e_t = np.ascontiguousarray(e.T)
-    c_h = pp[o : o + n]
-    o += n
-    c_v = pp[o : o + n]
-    o += n
-    d_v = pp[o + 1]
-    o += 2
-    # d/dt (C x) = C A x + C B u + C E w of the continuous plant (two-input lti only)
-    c_hd = pp[o : o + n]
-    o += n
-    d_hd = pp[o]
-    o += 1
-    e_hd = pp[o : o + nw]
-
-    (
-        c_kind,
-        kp,
-        ki,
-        kd,
-        t_filt,
-        dead_zone,
-        aw,
-        t_track,
-        k_hydr,
-        i_lim,
-        dead_band,
-        v_lim,
-        t_ctrl,
-    ) = _controller_params(ctrl, act, ctrl_every, dt)
-
-    x = np.empty(n)
-    for i in range(n):
-        x[i] = x0[i]
-    xn = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
-    w = np.zeros(nw)
-    ring = np.zeros(delay_steps + 1)
-    slot = 0  # ring slot of step k (k mod ring.size), kept by counting: no division per step
-    sensor_count = 0  # steps until the next sensor sample
-    ctrl_count = 0  # steps until the next controller sample
-
-    meas = 0.0
-    i_noise = 0
-    integral = 0.0  # integral term, m/s
-    d_term = 0.0
-    meas_prev = 0.0
-    v_cmd = 0.0
-    current = 0.0
-    first = True
-    n_c = 0 if lti is None else int(lti[0])
-    xc = np.zeros(n_c)  # lti controller state (none for P/PI/PID)
-    xcn = np.empty(n_c)
-    w_meas = 0.0
-    u_act = 0.0  # input held over the step before k (0 before the start)
-
-    for k in range(n_steps + 1):
-        h_abs = 0.0
-        for j in range(n):
-            h_abs += c_h[j] * x[j]
-        if not (abs(h_abs) <= bound_m):
-            return k, True
-        h = initial_height_m + h_abs - ground_h[k]
-
-        if sensor_count == 0:
-            sensor_count = sensor_every
-            meas = _sense(h, noise[i_noise], first, meas, sensor_a)
-            i_noise += 1
-            if noise_w is not None:
-                kw = k - 1 if k > 0 else 0
-                w_abs = d_hd * u_act
-                for j in range(n):
-                    w_abs += c_hd[j] * x[j]
-                for j in range(nw):
-                    w_abs += e_hd[j] * ground_w[kw, j]
-                w_meas = w_abs + noise_w[i_noise - 1]
-
-        if ctrl_count == 0:
-            ctrl_count = ctrl_every
-            v_cmd, current, integral, d_term, meas_prev = _controller_sample(
-                lti,
-                xc,
-                xcn,
-                h_ref[k] - meas,
-                meas,
-                w_meas,
-                _row(ff, k),
-                first,
-                integral,
-                d_term,
-                meas_prev,
-                c_kind,
-                kp,
-                ki,
-                kd,
-                t_filt,
-                dead_zone,
-                aw,
-                t_track,
-                k_hydr,
-                i_lim,
-                dead_band,
-                v_lim,
-                t_ctrl,
-            )
-            first = False
-
-        sensor_count -= 1
-        ctrl_count -= 1
-        slot, u_act = _delay_line(ring, slot, v_cmd)
-
-        v_act = d_v * u_act
-        for j in range(n):
-            v_act += c_v[j] * x[j]
-        _record(out, k, h, h_ref[k], ground_h[k], meas, v_cmd, v_act, current)
-        if noise_w is not None:
-            out[CH_W_MEAS, k] = w_meas
-
-        if k < n_steps:
-            for j in range(nw):
-                w[j] = ground_w[k, j]
-            if kind == 0:
-                # exact ZOH x+ = Ad x + Bd u + Ed w, written out here: a call per step would
-                # cost reference counting of its array arguments, more than the step itself;
-                # column-wise (axpy) sums over Ad^T let the CPU overlap the additions
-                for i in range(n):
-                    xn[i] = b[i] * u_act
-                for j in range(n):
-                    xj = x[j]
-                    for i in range(n):
-                        xn[i] += a_t[j, i] * xj
-                for j in range(nw):
-                    wj = ground_w[k, j]
-                    for i in range(n):
-                        xn[i] += e_t[j, i] * wj
-                for i in range(n):
-                    x[i] = xn[i] if abs(xn[i]) > _TINY else 0.0
-            else:
-                _rk4_step(kind, a, b, e, x, u_act, w, dt, k1, k2, k3, k4, tmp)
-    return n_steps + 1, False
-
-
 @njit(cache=True, error_model="numpy")
-def _nl_derivative(x, u, zf, zfd, zr, zrd, valve, w, zeta, p):
-    """d/dt of (q, q', l_c, theta, v, p_theta, p_v): Eq. (22) valve and Eqs. (1)-(16).
-
-    Without the valve, q and q' stay put and the cylinder moves at the command ``u``.
-    """
-    q, qd, l_c, th, v, pth, pv = x
-    if valve:
-        l_c_dot = q
-        dq = qd
-        dqd = w * w * (u - q) - 2.0 * zeta * w * qd
-    else:
-        l_c_dot = u
-        dq = 0.0
-        dqd = 0.0
-    d0, d1, d2, d3, d4 = velocity_rhs_scalar(l_c, th, v, pth, pv, l_c_dot, zf, zfd, zr, zrd, p)
-    return dq, dqd, d0, d1, d2, d3, d4
-
-
-@njit(cache=True)
-def _axpy7(x, h, k):
-    return (
-        x[0] + h * k[0],
-        x[1] + h * k[1],
-        x[2] + h * k[2],
-        x[3] + h * k[3],
-        x[4] + h * k[4],
-        x[5] + h * k[5],
-        x[6] + h * k[6],
+def _controller_sample(C, A, xc, xcn, err, meas, w_meas, ff_k, first, integral, d_term, meas_prev):
+    """One sample of the sampled controller: the lti controller (with its anti-windup
+    feedback of the applied command, if any) or the P/PI/PID of :func:`_command`.
+    Returns ``(v_cmd, current, integral, d_term, meas_prev)``."""
+    if C.kind == 3:
+        u_c = _lti_sample(C.lti, xc, xcn, err, w_meas)
+        v_cmd, current, _ = _valve_chain(u_c + ff_k, A.k_hydr, A.i_lim, A.dead_band, A.v_lim)
+        if C.aw_lti.shape[0] > 0:
+            du = (v_cmd - ff_k) - u_c
+            for i in range(xc.shape[0]):
+                xc[i] += C.aw_lti[i] * du
+        return v_cmd, current, integral, d_term, meas_prev
+    return _command(
+        err,
+        meas,
+        first,
+        integral,
+        d_term,
+        meas_prev,
+        C.kind,
+        C.kp,
+        C.ki,
+        C.kd,
+        C.t_filt,
+        C.dead_zone,
+        C.aw,
+        C.t_track,
+        A.k_hydr,
+        A.i_lim,
+        A.dead_band,
+        A.v_lim,
+        C.period,
+        ff_k,
     )
 
 
 @njit(cache=True, error_model="numpy")
-def run_loop_nonlinear(
-    dims,
-    pp,
-    ctrl,
-    lti,
-    act,
-    ctrl_every,
-    sensor_every,
-    sensor_a,
-    delay_steps,
-    n_steps,
-    dt,
-    h_ref,
-    ground_h,
-    ground_w,
-    noise,
-    noise_w,
-    ff,
-    initial_height_m,
-    x0,
-    bound_m,
-    out,
-):
-    """:func:`run_loop` for the nonlinear plant (kind ``PLANT_NONLINEAR_RK4``).
+def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
+    """dy/dt of the loop state y = (plant x, integrator, derivative filter) at t_k + f dt.
 
-    Same arguments and return value. ``x0`` = (q, q', l_c, theta, v, p_theta, p_v), the
-    valve states and the flat-ground static equilibrium; the body is shifted rigidly onto
-    the tire ground at t = 0 (``ground_w[0]`` = (z_f, z_r)) so that the tires start at
-    their static deflection. ``pp`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi,
-    *multibody parameters] (:func:`hhc.sim.plant.pack_nonlinear`). The state is
-    integrated by classic RK4 with the delayed command held over the step and the tire
-    ground linear in time between samples (its rate the finite difference of the
-    samples). The height above ground is tip height - z_h (``initial_height_m`` unused);
-    the run diverges when the tip leaves +-``bound_m`` around its start, or the cylinder
-    leaves the open triangle of Eq. (1), where the geometry has no solution. Compiled with
-    numpy's error model: a division by zero in a diverging run gives inf/NaN, which the
-    divergence check reports, instead of raising. The absolute tip velocity of a
-    two-input lti controller is :func:`tip_rate_scalar` at t = k dt: the chain rule on
-    the tip height with the state's rates, the cylinder velocity the valve state q (with
-    the valve) or the command held over the step before (without; 0 at k = 0).
+    ``u_p`` is the actual command at that time (the delayed one); with ``t0`` (no delay,
+    continuous controller) the controller's own command at the stage is used instead."""
+    x = y[:n]
+    if cont:
+        h, _ = _height(P, R, k, f, x)
+        m = h if sens_cont else meas
+        v, _, _, _, dxi, dxf, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
+        if t0:
+            u_p = v
+        dy[n] = dxi
+        dy[n + 1] = dxf
+    else:
+        dy[n] = 0.0
+        dy[n + 1] = 0.0
+    _plant_rhs(P, R, k, f, x, u_p, dy[:n])
+
+
+@njit(cache=True, error_model="numpy")
+def run_loop(P, C, A, R, out):
+    """Run one closed loop for ``R.n_steps`` steps, recording ``out[CH_*, k]`` at t = k dt.
+
+    Returns ``(n_recorded, diverged)``: with divergence, samples ``0 .. n_recorded - 1``
+    are valid and the height left +-``R.bound`` (around its start for the nonlinear
+    plant, around the datum for a linear one) at ``t = n_recorded * dt``; the nonlinear
+    run also diverges when the cylinder leaves the open triangle of Eq. (1). Compiled
+    with numpy's error model: a division by zero in a diverging run gives inf/NaN, which
+    the divergence check reports, instead of raising.
+
+    The absolute tip velocity read by a two-input lti controller is the exact rate of the
+    tip height at the sample (linear: C (A x + B u + E w); nonlinear: the chain rule on
+    Eqs. 1-9), with the actual command's left limit there.
     """
-    valve = pp[0] != 0.0
-    w = pp[1]
-    zeta = pp[2]
-    a_m = pp[3]
-    b_m = pp[4]
-    l_lo = pp[5]
-    l_hi = pp[6]
-    p = pp[7:]
+    dt = R.dt
+    N = R.n_steps
+    n = R.x0.shape[0]
+    nonlin = P.kind == PLANT_NONLINEAR_RK4
+    cont = C.period == 0.0
+    T = A.delay
+    Ps = A.sensor_period
+    sens_cont = Ps == 0.0
+    eps = 1e-9 * dt
+    has_ff = R.ff.shape[0] > 0
+    two_in = C.kind == 3 and C.lti[1] == 2.0
+    t0 = cont and T == 0.0
+    zoh = P.kind == PLANT_LINEAR_ZOH
+    nw = R.ground_w.shape[1]
 
-    (
-        c_kind,
-        kp,
-        ki,
-        kd,
-        t_filt,
-        dead_zone,
-        aw,
-        t_track,
-        k_hydr,
-        i_lim,
-        dead_band,
-        v_lim,
-        t_ctrl,
-    ) = _controller_params(ctrl, act, ctrl_every, dt)
+    ny = n + 2
+    y = np.zeros(ny)
+    for i in range(n):
+        y[i] = R.x0[i]
+    tip0 = 0.0
+    l_lo = 0.0
+    l_hi = 0.0
+    if nonlin:
+        a_m = P.nl[3]
+        b_m = P.nl[4]
+        l_lo = P.nl[5]
+        l_hi = P.nl[6]
+        zf0 = R.ground_w[0, 0]
+        zr0 = R.ground_w[0, 1]
+        y[3] += (zf0 - zr0) / (a_m + b_m)
+        y[4] += (b_m * zf0 + a_m * zr0) / (a_m + b_m)
+        tip0 = tip_height_scalar(y[2], y[3], y[4], P.nl[7:])
+    h_start, _ = _height(P, R, 0, 0.0, y[:n])
+    y[n + 1] = h_start  # the derivative filter starts at the first measurement: no kick
+    k1 = np.empty(ny)
+    k2 = np.empty(ny)
+    k3 = np.empty(ny)
+    k4 = np.empty(ny)
+    tmp = np.empty(ny)
+    xn = np.empty(n)
 
-    # read x0 by a run-time index: run_any compiles this function for linear plants' x0
-    # of other lengths too (never called with them)
-    xi = np.empty(7)
-    for i in range(7):
-        xi[i] = x0[i]
-    zf0 = ground_w[0, 0]
-    zr0 = ground_w[0, 1]
-    xi[3] += (zf0 - zr0) / (a_m + b_m)
-    xi[4] += (b_m * zf0 + a_m * zr0) / (a_m + b_m)
-    x = (xi[0], xi[1], xi[2], xi[3], xi[4], xi[5], xi[6])
-    tip0 = tip_height_scalar(x[2], x[3], x[4], p)
+    # history of the command (nodes), ring buffer
+    cap = 64
+    if T > 0.0:
+        cap += 4 * (int(T / dt) + 4)
+        if Ps > 0.0:
+            cap += 4 * int(T / Ps) + 8
+        if C.period > 0.0:
+            cap += 2 * int(T / C.period) + 8
+    ht = np.empty(cap)
+    hva = np.empty(cap)
+    hvb = np.empty(cap)
+    hda = np.empty(cap)
+    hdb = np.empty(cap)
+    hgen = np.empty(cap, dtype=np.int64)
+    ptr = np.zeros(3, dtype=np.int64)  # count, read pointer, pending-image pointer
+    _push(-T - 10.0 * dt - 1.0, 0.0, 0.0, 0.0, 0.0, _NO_GEN, ht, hva, hvb, hda, hdb, hgen, ptr)
 
-    ring = np.zeros(delay_steps + 1)
-    slot = 0
-    sensor_count = 0
-    ctrl_count = 0
+    # sensor, sampled-controller memory
     meas = 0.0
-    i_noise = 0
+    first_s = True
+    i_s = 0
+    w_meas = 0.0
+    j_c = 0
+    first = True
     integral = 0.0
     d_term = 0.0
     meas_prev = 0.0
+    n_c = int(C.lti[0]) if C.kind == 3 else 0
+    xc = np.zeros(n_c)
+    xcn = np.empty(n_c)
+    v_hold = 0.0
+    cur_hold = 0.0
     v_cmd = 0.0
     current = 0.0
-    first = True
-    n_c = 0 if lti is None else int(lti[0])
-    xc = np.zeros(n_c)  # lti controller state (none for P/PI/PID)
-    xcn = np.empty(n_c)
-    w_meas = 0.0
-    u_act = 0.0  # command held over the step before k (0 before the start)
 
-    for k in range(n_steps + 1):
-        l_c = x[2]
-        tip = tip_height_scalar(l_c, x[3], x[4], p)
-        if not (abs(tip - tip0) <= bound_m and l_lo < l_c < l_hi):
-            return k, True
-        h = tip - ground_h[k]
+    tc = 0.0
+    k = 0
+    f = 0.0
+    grid = True
+    started = False
+    while True:
+        if started:
+            # --- the next break: grid point, sample, or delayed image of a kink ---
+            t_grid = (k + 1) * dt
+            nb = t_grid
+            if not sens_cont:
+                ts = i_s * Ps
+                if ts < nb:
+                    nb = ts
+            if not cont:
+                tcs = j_c * C.period
+                if tcs < nb:
+                    nb = tcs
+            if T > 0.0:
+                while ptr[2] < ptr[0]:
+                    ii = ptr[2] % cap
+                    if hgen[ii] > _MAX_GEN or (not cont and hgen[ii] > 0):
+                        ptr[2] += 1
+                        continue
+                    ti = ht[ii] + T
+                    if ti < nb:
+                        nb = ti
+                    break
+            grid = nb > t_grid - eps
+            if grid:
+                nb = t_grid
+            hs = nb - tc
+            fa = f
+            fb = 1.0 if grid else (nb - k * dt) / dt
+            if hs > eps:
+                fm = 0.5 * (fa + fb)
+                if cont:
+                    u1 = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr) if T > 0.0 else 0.0
+                    um = (
+                        _hist(tc + 0.5 * hs - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+                        if T > 0.0
+                        else 0.0
+                    )
+                    u4 = _hist(nb - T, True, eps, ht, hva, hvb, hda, hdb, ptr) if T > 0.0 else 0.0
+                else:
+                    u1 = (
+                        _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+                        if T > 0.0
+                        else v_hold
+                    )
+                    um = u1
+                    u4 = u1
+                if zoh and not cont and abs(hs - dt) <= eps:
+                    # held input over a whole step: the exact ZOH x+ = Ad x + Bd u + Ed w
+                    for i in range(n):
+                        xn[i] = P.bd[i] * u1
+                    for j in range(n):
+                        xj = y[j]
+                        for i in range(n):
+                            xn[i] += P.ad_t[j, i] * xj
+                    for j in range(nw):
+                        wj = R.ground_w[k, j]
+                        for i in range(n):
+                            xn[i] += P.ed_t[j, i] * wj
+                    for i in range(n):
+                        y[i] = xn[i] if abs(xn[i]) > _TINY else 0.0
+                else:
+                    _deriv(P, C, A, R, k, fa, y, n, cont, meas, sens_cont, u1, t0, k1)
+                    for i in range(ny):
+                        tmp[i] = y[i] + 0.5 * hs * k1[i]
+                    _deriv(P, C, A, R, k, fm, tmp, n, cont, meas, sens_cont, um, t0, k2)
+                    for i in range(ny):
+                        tmp[i] = y[i] + 0.5 * hs * k2[i]
+                    _deriv(P, C, A, R, k, fm, tmp, n, cont, meas, sens_cont, um, t0, k3)
+                    for i in range(ny):
+                        tmp[i] = y[i] + hs * k3[i]
+                    _deriv(P, C, A, R, k, fb, tmp, n, cont, meas, sens_cont, u4, t0, k4)
+                    h6 = hs / 6.0
+                    for i in range(ny):
+                        yi = y[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                        y[i] = yi if abs(yi) > _TINY else 0.0
+            tc = nb
+            if grid:
+                k += 1
+                f = 0.0
+            else:
+                f = fb
+        started = True
 
-        if sensor_count == 0:
-            sensor_count = sensor_every
-            meas = _sense(h, noise[i_noise], first, meas, sensor_a)
-            i_noise += 1
-            if noise_w is not None:
-                w_abs = tip_rate_scalar(l_c, x[3], x[4], x[5], x[6], x[0] if valve else u_act, p)
-                w_meas = w_abs + noise_w[i_noise - 1]
+        x = y[:n]
+        h, h_abs = _height(P, R, k, f, x)
+        if grid:
+            if nonlin:
+                if not (abs(h_abs - tip0) <= R.bound and l_lo < y[2] < l_hi):
+                    return k, True
+            elif not (abs(h_abs) <= R.bound):
+                return k, True
 
-        if ctrl_count == 0:
-            ctrl_count = ctrl_every
-            v_cmd, current, integral, d_term, meas_prev = _controller_sample(
-                lti,
+        # --- delayed images of kinks that fall on this instant ---
+        g_img = _NO_GEN
+        if T > 0.0:
+            while ptr[2] < ptr[0]:
+                ii = ptr[2] % cap
+                if hgen[ii] > _MAX_GEN or (not cont and hgen[ii] > 0):
+                    ptr[2] += 1
+                    continue
+                if ht[ii] + T <= tc + eps:
+                    g_img = min(g_img, hgen[ii] + 1)
+                    ptr[2] += 1
+                    continue
+                break
+        u_left = v_hold
+        u_right = v_hold
+        if T > 0.0:
+            u_left = _hist(tc - T, True, eps, ht, hva, hvb, hda, hdb, ptr)
+            u_right = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+
+        # --- events: sensor sample, then controller sample ---
+        sensed = False
+        v_m = 0.0
+        dv_m = 0.0
+        if not sens_cont and abs(tc - i_s * Ps) <= eps:
+            if cont and T > 0.0:
+                v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_left, True)
+            meas = _sense(h, R.noise[i_s], first_s, meas, A.sensor_a)
+            if two_in:
+                w_meas = _tip_rate(P, R, k, f, x, u_left) + R.noise_w[i_s]
+            first_s = False
+            i_s += 1
+            sensed = True
+        if cont:
+            if T > 0.0:
+                if not sensed:
+                    v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_left, True)
+                v_p, dv_p, current = _cmd_rate(
+                    P, C, A, R, k, f, y, n, meas, sens_cont, u_right, False
+                )
+                gen = _NO_GEN
+                if sensed or (grid and k == 0):
+                    gen = 0
+                    if k == 0 and grid:
+                        v_m = 0.0
+                        dv_m = 0.0
+                elif grid and 0 < k < N:
+                    d2 = abs(R.h_ref[k + 1] - 2.0 * R.h_ref[k] + R.h_ref[k - 1]) + abs(
+                        R.ground_h[k + 1] - 2.0 * R.ground_h[k] + R.ground_h[k - 1]
+                    )
+                    scale = abs(R.h_ref[k]) + abs(R.ground_h[k]) + 1e-3
+                    if has_ff:
+                        d2 += abs(R.ff[k + 1] - 2.0 * R.ff[k] + R.ff[k - 1])
+                        scale += abs(R.ff[k])
+                    if d2 > 1e-12 * scale:
+                        gen = 1
+                gen = min(gen, g_img)
+                if grid or gen <= _MAX_GEN + 1:
+                    _push(tc, v_m, v_p, dv_m, dv_p, gen, ht, hva, hvb, hda, hdb, hgen, ptr)
+                v_cmd = v_p
+            else:
+                m = h if sens_cont else meas
+                v_cmd, current, _, _, _, _, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
+        elif abs(tc - j_c * C.period) <= eps:
+            m = h if sens_cont else meas
+            if sens_cont and two_in:
+                w_meas = _tip_rate(P, R, k, f, x, u_left)
+            ff_k = _lin(R.ff, k, f) if has_ff else 0.0
+            v_old = v_hold
+            v_hold, cur_hold, integral, d_term, meas_prev = _controller_sample(
+                C,
+                A,
                 xc,
                 xcn,
-                h_ref[k] - meas,
-                meas,
+                _lin(R.h_ref, k, f) - m,
+                m,
                 w_meas,
-                _row(ff, k),
+                ff_k,
                 first,
                 integral,
                 d_term,
                 meas_prev,
-                c_kind,
-                kp,
-                ki,
-                kd,
-                t_filt,
-                dead_zone,
-                aw,
-                t_track,
-                k_hydr,
-                i_lim,
-                dead_band,
-                v_lim,
-                t_ctrl,
             )
             first = False
+            j_c += 1
+            if T > 0.0:
+                _push(tc, v_old, v_hold, 0.0, 0.0, 0, ht, hva, hvb, hda, hdb, hgen, ptr)
+            else:
+                u_right = v_hold
+            v_cmd = v_hold
+            current = cur_hold
 
-        sensor_count -= 1
-        ctrl_count -= 1
-        slot, u_act = _delay_line(ring, slot, v_cmd)
-
-        _record(out, k, h, h_ref[k], ground_h[k], meas, v_cmd, x[0] if valve else u_act, current)
-        out[CH_THETA, k] = x[3]
-        out[CH_HEAVE, k] = x[4]
-        if noise_w is not None:
-            out[CH_W_MEAS, k] = w_meas
-
-        if k < n_steps:
-            zf = ground_w[k, 0]
-            zr = ground_w[k, 1]
-            zfd = (ground_w[k + 1, 0] - zf) / dt
-            zrd = (ground_w[k + 1, 1] - zr) / dt
-            zf_mid = zf + 0.5 * dt * zfd
-            zr_mid = zr + 0.5 * dt * zrd
-            k1 = _nl_derivative(x, u_act, zf, zfd, zr, zrd, valve, w, zeta, p)
-            k2 = _nl_derivative(
-                _axpy7(x, 0.5 * dt, k1), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p
-            )
-            k3 = _nl_derivative(
-                _axpy7(x, 0.5 * dt, k2), u_act, zf_mid, zfd, zr_mid, zrd, valve, w, zeta, p
-            )
-            k4 = _nl_derivative(
-                _axpy7(x, dt, k3),
-                u_act,
-                ground_w[k + 1, 0],
-                zfd,
-                ground_w[k + 1, 1],
-                zrd,
-                valve,
-                w,
-                zeta,
-                p,
-            )
-            h6 = dt / 6.0
-            q = x[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-            qd = x[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-            pth = x[5] + h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
-            pv = x[6] + h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
-            # the valve states and the momenta decay towards 0 at rest (in a dead zone):
-            # flush them before they turn subnormal (that made such runs 3x slower)
-            x = (
-                q if abs(q) > _TINY else 0.0,
-                qd if abs(qd) > _TINY else 0.0,
-                x[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-                x[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-                x[4] + h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
-                pth if abs(pth) > _TINY else 0.0,
-                pv if abs(pv) > _TINY else 0.0,
-            )
-    return n_steps + 1, False
-
-
-@njit(cache=True)
-def run_any(
-    dims,
-    pp,
-    ctrl,
-    lti,
-    act,
-    ctrl_every,
-    sensor_every,
-    sensor_a,
-    delay_steps,
-    n_steps,
-    dt,
-    h_ref,
-    ground_h,
-    ground_w,
-    noise,
-    noise_w,
-    ff,
-    initial_height_m,
-    x0,
-    bound_m,
-    out,
-):
-    """:func:`run_loop_nonlinear` for kind ``PLANT_NONLINEAR_RK4``, else :func:`run_loop`."""
-    if dims[0] == PLANT_NONLINEAR_RK4:
-        return run_loop_nonlinear(
-            dims,
-            pp,
-            ctrl,
-            lti,
-            act,
-            ctrl_every,
-            sensor_every,
-            sensor_a,
-            delay_steps,
-            n_steps,
-            dt,
-            h_ref,
-            ground_h,
-            ground_w,
-            noise,
-            noise_w,
-            ff,
-            initial_height_m,
-            x0,
-            bound_m,
-            out,
-        )
-    return run_loop(
-        dims,
-        pp,
-        ctrl,
-        lti,
-        act,
-        ctrl_every,
-        sensor_every,
-        sensor_a,
-        delay_steps,
-        n_steps,
-        dt,
-        h_ref,
-        ground_h,
-        ground_w,
-        noise,
-        noise_w,
-        ff,
-        initial_height_m,
-        x0,
-        bound_m,
-        out,
-    )
+        if grid:
+            u_now = u_right
+            if T == 0.0:
+                u_now = v_cmd
+            if nonlin:
+                v_act = y[0] if P.nl[0] != 0.0 else u_now
+            else:
+                v_act = P.d_v * u_now
+                for j in range(n):
+                    v_act += P.c_v[j] * y[j]
+            out[CH_H, k] = h
+            out[CH_H_REF, k] = R.h_ref[k]
+            out[CH_GROUND, k] = R.ground_h[k]
+            out[CH_ERROR, k] = R.h_ref[k] - h
+            out[CH_H_MEAS, k] = h if sens_cont else meas
+            out[CH_V_CMD, k] = v_cmd
+            out[CH_V, k] = v_act
+            out[CH_CURRENT, k] = current
+            if nonlin:
+                out[CH_THETA, k] = y[3]
+                out[CH_HEAVE, k] = y[4]
+            if two_in:
+                out[CH_W_MEAS, k] = w_meas
+            if k == N:
+                break
+    return N + 1, False
 
 
 @njit(cache=True)
@@ -956,71 +970,40 @@ def loop_metrics(out, n, dt, band_m, start):
 
 
 @njit(cache=True, parallel=True)
-def run_batch(
-    dims,
-    pp,
-    ctrl,
-    lti,
-    act,
-    ctrl_every,
-    sensor_every,
-    sensor_a,
-    delay_steps,
-    n_steps,
-    dt,
-    h_ref,
-    ground_h,
-    ground_w,
-    noise,
-    noise_w,
-    ff,
-    initial_height_m,
-    x0,
-    bound_m,
-    band_m,
-    n_threads,
-):
+def run_batch(P, C, A, R, ground_h, ground_w, noise, noise_w, ff, h0, band_m, n_threads):
     """Many runs in parallel (``prange``, ``n_threads`` blocks); returns per-run metrics and divergence.
 
-    ``ground_h`` (n_runs, n_steps + 1), ``ground_w`` (n_runs, n_steps + 1, n_w) and
-    ``noise`` (n_runs, n_samples), ``noise_w`` (n_runs, n_samples) or None and ``ff``
-    (n_runs, n_steps + 1) or None hold each run's inputs; the rest is shared.
+    ``R`` is the shared run record (its per-run arrays are replaced); ``ground_h``
+    (n_runs, n_steps + 1), ``ground_w`` (n_runs, n_steps + 1, n_w), ``noise`` and
+    ``noise_w`` (n_runs, n_samples; ``noise_w`` (n_runs, 0) unless read), ``ff``
+    (n_runs, n_steps + 1, or (n_runs, 0): none) and ``h0`` (n_runs,) hold each run's inputs.
     Returns ``(metrics (n_runs, len(METRIC_NAMES)), diverged_at_s (n_runs,), nan if not)``.
     """
     n_runs = ground_h.shape[0]
+    n_steps = R.n_steps
     metrics = np.empty((n_runs, len(METRIC_NAMES)))
     diverged_at = np.full(n_runs, np.nan)
-    # runs split into one block per thread; each block reuses one recording buffer
     n_blocks = max(1, min(n_runs, n_threads))
     for blk in prange(n_blocks):
         out = np.empty((N_CHANNELS, n_steps + 1))
         for r in range(blk * n_runs // n_blocks, (blk + 1) * n_runs // n_blocks):
-            n_rec, div = run_any(
-                dims,
-                pp,
-                ctrl,
-                lti,
-                act,
-                ctrl_every,
-                sensor_every,
-                sensor_a,
-                delay_steps,
-                n_steps,
-                dt,
-                h_ref,
+            rr = RunRec(
+                R.n_steps,
+                R.dt,
+                R.h_ref,
                 ground_h[r],
                 ground_w[r],
                 noise[r],
-                _row(noise_w, r),
-                _row(ff, r),
-                initial_height_m,
-                x0,
-                bound_m,
-                out,
+                noise_w[r],
+                ff[r],
+                h0[r],
+                R.x0,
+                R.bound,
             )
-            metrics[r, :] = loop_metrics(out, n_rec, dt, band_m, 0)
+            n_rec, div = run_loop(P, C, A, rr, out)
+            metrics[r, :] = loop_metrics(out, n_rec, R.dt, band_m, 0)
             if div:
-                diverged_at[r] = n_rec * dt
+                diverged_at[r] = n_rec * R.dt
     return metrics, diverged_at
 
 
