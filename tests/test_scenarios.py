@@ -1,4 +1,4 @@
-"""Scenarios and `hhc simulate` (issue 4): the paper's experiments, bad input, contracts."""
+"""Scenarios and `hhc simulate`: the paper's experiments, bad input, contracts."""
 
 import json
 
@@ -20,7 +20,7 @@ def test_shipped_scenarios_are_versioned():
 
 
 def test_paper_blocks_three_cases_ordered(capsys):
-    # issue 4 acceptance: RMS error case 1 < case 2 < case 3 (Fig. 15's ordering)
+    # RMS error case 1 < case 2 < case 3 (Fig. 15's ordering)
     code, out, _ = run(capsys, "simulate", "paper-blocks", "--json")
     data = json.loads(out)
     assert data["scenario"] == "paper-blocks"
@@ -43,7 +43,7 @@ def test_paper_step_settles_in_dead_zone_without_chattering():
     spec, src = load_scenario("paper-step")
     case = run_scenario(spec, src).cases[0]
     r = case.result
-    dz = case.build.controller.dead_zone_m
+    dz = case.case.controller.dead_zone_m
     settled = r.t_s > 3.0  # step at 1 s; the P loop with 0.3 s delay settles within 2 s
     assert np.all(np.abs(r.error_m[settled]) <= dz)
     # no chattering: the valve is shut once inside the band and does not reverse
@@ -55,7 +55,7 @@ def test_paper_bode_matches_linear_closed_loop():
     spec, src = load_scenario("paper-bode")
     sweep = run_scenario(spec, src).cases[0].sweep
     below = sweep.frequency_hz < 3.0 + 1e-9
-    # issue 4 acceptance: within 1 dB and 10 degrees below 3 Hz (Fig. 9)
+    # within 1 dB and 10 degrees below 3 Hz (Fig. 9)
     assert np.max(np.abs(sweep.gain_error_db[below])) < 1.0
     assert np.max(np.abs(sweep.phase_error_deg[below])) < 10.0
 
@@ -230,7 +230,7 @@ def test_contract_terrain_and_controller(terrain, controller):
 def test_set_overrides_win_over_cases():
     spec, src = load_scenario("paper-blocks")
     res = run_scenario(spec, src, overrides={"actuator.delay_s": 0.1, "duration_s": 2.0})
-    assert all(c.build.actuator.delay_s == 0.1 for c in res.cases)
+    assert all(c.case.actuator.delay_s == 0.1 for c in res.cases)
 
 
 def test_load_scenario_errors():
@@ -242,7 +242,7 @@ def test_overrides_apply_to_scenarios_without_cases():
     spec, src = load_scenario("field-iso-c")
     res = run_scenario(spec, src, overrides={"duration_s": 2.0, "travel.speed_m_s": 1.0})
     assert res.cases[0].result.t_s[-1] == pytest.approx(2.0)
-    assert res.cases[0].build.travel.speed_m_s == 1.0
+    assert res.cases[0].case.travel.speed_m_s == 1.0
 
 
 def test_simulation_result_plot(tmp_path):

@@ -1,4 +1,4 @@
-"""What-if sweeps (issue 6): table, resume after a kill, local vs Dask, bad input."""
+"""What-if sweeps: table, resume after a kill, local vs Dask, bad input."""
 
 from __future__ import annotations
 
@@ -117,6 +117,7 @@ def test_resume_after_limit_and_partial_row_equals_fresh_run(tmp_path):
     assert len(csv_path.read_text().splitlines()) == 5  # header + 4 whole rows
 
 
+@pytest.mark.slow
 def test_sweep_killed_and_restarted_gives_the_same_table(tmp_path):
     n = 40
     (tmp_path / "rand.toml").write_text(RANDOM.format(n=n), encoding="utf-8")
@@ -159,6 +160,7 @@ def test_sweep_killed_and_restarted_gives_the_same_table(tmp_path):
     assert ((fresh["actuator.delay_s"] * 1000).round() / 1000 == fresh["actuator.delay_s"]).all()
 
 
+@pytest.mark.slow
 def test_local_and_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     plan = _plan(tmp_path, GRID)
@@ -225,7 +227,9 @@ def test_resume_refuses_another_sweeps_table(tmp_path):
     other = _plan(
         tmp_path, GRID.replace("values = [0.1, 0.3]", "values = [0.2, 0.3]"), "other.toml"
     )
-    with pytest.raises(InputError, match="other parameter values"):
+    with pytest.raises(
+        InputError, match="changed since its rows were made: the sweep's parameters"
+    ):
         run_sweep(other, tmp_path / "out", workers=1)
 
 

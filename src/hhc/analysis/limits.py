@@ -30,8 +30,7 @@ from hhc.analysis.stability import stability
 from hhc.controllers.pid import PI_EQ30, PI_EQ31, PID
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import ActuatorKind, velocity_command_path
-from hhc.models.linearized import linearized_plant
-from hhc.models.published import published_plant
+from hhc.models.plants import PlantModel, make_plant
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -46,33 +45,23 @@ __all__ = [
     "limits_study",
 ]
 
-PlantKind = Literal["published", "linearized", "nonlinear"]
-PLANT_KINDS: tuple[str, ...] = ("published", "linearized", "nonlinear")
+PlantKind = Literal["auto", "published", "linearized", "nonlinear", "identified"]
+#: The plant kinds of the limits study (the factory has more, e.g. the test bed).
+PLANT_KINDS: tuple[str, ...] = ("auto", "published", "linearized", "nonlinear", "identified")
 
 
 def plant_tf(
     kind: str = "published", params: MachineParams | None = None
 ) -> control.TransferFunction:
-    """The plant from cylinder velocity (m/s) to header height (m) as a minimal transfer function.
+    """The factory's plant (:func:`hhc.models.plants.make_plant`) as a transfer function:
+    cylinder velocity (m/s) -> header height (m), at the machine's set point ``h_set_m``.
 
-    ``published`` is Eq. (20); ``linearized`` is the state space of Eqs. (17)-(19) reduced
-    to its minimal (order 5) transfer function; ``nonlinear`` is the nonlinear model of
-    Eqs. (1)-(16) linearized at the machine's set point ``h_set_m``.
+    Examples
+    --------
+    >>> plant_tf("published").poles().size
+    5
     """
-    params = params or MachineParams()
-    if kind == "published":
-        return published_plant()
-    if kind in ("linearized", "nonlinear"):
-        if kind == "linearized":
-            full = control.tf(linearized_plant(params))
-        else:
-            from hhc.analysis.linearize import nonlinear_plant
-
-            full = control.tf(nonlinear_plant(params))
-        return control.tf(
-            control.minreal(full, tol=1e-6, verbose=False), inputs="l_c_dot", outputs="h"
-        )
-    raise ValueError(f"plant = {kind!r}: expected one of {', '.join(PLANT_KINDS)}")
+    return make_plant(kind, params, warn=False).tf
 
 
 @dataclass(frozen=True)
@@ -96,6 +85,14 @@ class LoopReport:
     Bandwidth is the first frequency at which |S| reaches 1 (``bandwidth_hz``) or
     1/sqrt(2) (``bandwidth_3db_hz``). Margins of an unstable loop are shown but are not
     stability margins; its delay margin is ``nan``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> r = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                      hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> r.to_dict()["stable"], r.rhp_poles, r.pade_rhp_poles
+    (True, 0, 0)
     """
 
     name: str
@@ -155,7 +152,16 @@ def analyze_loop(
     name: str = "loop",
     paper_values: dict[str, Any] | None = None,
 ) -> LoopReport:
-    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``."""
+    """Analyse the loop C(s) A(s) P(s) with the exact delay of the actuator path ``A``.
+
+    Examples
+    --------
+    >>> import hhc
+    >>> report = hhc.analyze_loop(hhc.published_plant(), hhc.PI_EQ30,
+    ...                           hhc.velocity_command_path(hhc.MachineParams()), "Eq. 30")
+    >>> report.stable, round(report.bandwidth_hz, 3), round(report.delay_margin_s, 2)
+    (True, 0.176, 1.23)
+    """
     loop = actuator * controller.tf() * control.tf(plant)
     stab = stability(loop)
     mar = margins(loop)
@@ -228,6 +234,13 @@ class LimitsStudy:
     hf_gain: float
     root_locus: RootLocus
     cases: list[LoopReport]
+    uncertainty: dict[str, Any] | None = None
+    plant_model: PlantModel | None = None
+
+    @property
+    def plant_label(self) -> str:
+        """Which plant the study used, for people."""
+        return self.plant_kind if self.plant_model is None else self.plant_model.label
 
     def case(self, prefix: str) -> LoopReport:
         """The first case whose name starts with ``prefix``."""
@@ -237,6 +250,14 @@ class LimitsStudy:
         return {
             "machine": self.machine.name,
             "plant": self.plant_kind,
+            **(
+                {}
+                if self.plant_model is None
+                else {
+                    "plant_label": self.plant_model.label,
+                    "ignored_machine_keys": list(self.plant_model.ignored_keys),
+                }
+            ),
             "actuator": self.actuator_kind,
             "hf_gain": self.hf_gain,
             "poles": [m.to_dict() for m in self.poles],
@@ -244,6 +265,10 @@ class LimitsStudy:
             "zeros": [m.to_dict() for m in self.zeros],
             "cases": [c.to_dict() for c in self.cases],
             "definitions": DEFINITIONS,
+            "identified": None
+            if self.machine.identified is None
+            else identified_summary(self.machine),
+            "uncertainty": self.uncertainty,
         }
 
     def table_rows(self) -> list[tuple[str, str, str, str]]:
@@ -354,12 +379,25 @@ DEFINITIONS = {
 
 def limits_study(
     params: MachineParams | None = None,
-    plant_kind: str = "published",
+    plant_kind: str = "auto",
     actuator_kind: ActuatorKind = "delay",
 ) -> LimitsStudy:
-    """Run the Section IV analysis on a machine, a plant kind and an actuator model."""
+    """Run the Section IV analysis on a machine, a plant kind and an actuator model.
+
+    ``plant_kind`` goes to :func:`hhc.models.plants.make_plant` (``auto``: Eq. (20) for the
+    paper combine's mechanics, the linearized nonlinear model for other mechanics); the
+    study's ``plant_kind`` is the kind used.
+
+    Examples
+    --------
+    >>> study = limits_study()
+    >>> study.plant_kind, round(study.case("PI-eq30").bandwidth_hz, 3)
+    ('published', 0.176)
+    """
     params = params or MachineParams()
-    plant = plant_tf(plant_kind, params)
+    model = make_plant(plant_kind, params)
+    plant_kind = model.kind
+    plant = model.tf
     poles, zeros = transmission_modes(plant)
     num = np.trim_zeros(np.asarray(plant.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(plant.den[0][0], dtype=float), "f")
@@ -373,6 +411,13 @@ def limits_study(
         )
         for case in paper_cases(params)
     ]
+    uncertainty = None
+    if plant_kind == "identified":
+        uncertainty = {
+            case.name: loop_spread(params, case.controller, case.delay_s, actuator_kind)
+            for case in paper_cases(params)
+            if case.delay_s > 0 and case.controller is PI_EQ30
+        }
     return LimitsStudy(
         machine=params,
         plant_kind=plant_kind,
@@ -383,4 +428,80 @@ def limits_study(
         hf_gain=float(num[0] / den[0]),
         root_locus=root_locus(plant, paper.FIG10_KP),
         cases=cases,
+        uncertainty=uncertainty,
+        plant_model=model,
     )
+
+
+def identified_summary(params: MachineParams) -> dict[str, Any]:
+    """Where an identified machine came from and how well it is known."""
+    ident = params.identified
+    assert ident is not None
+    return {
+        "pulse_log": ident.pulse_log,
+        "closed_loop_log": ident.closed_loop_log,
+        "fit_nrmse": ident.fit_nrmse,
+        "pulse_nrmse": ident.pulse_nrmse,
+        "delay_s_interval": ident.delay_s_interval,
+        "k_hydr_interval": ident.k_hydr_interval,
+        "hf_gain_interval": ident.hf_gain_interval,
+        "poles": [m.model_dump() for m in ident.poles],
+        "zeros": [m.model_dump() for m in ident.zeros],
+        "warnings": list(ident.warnings),
+    }
+
+
+def loop_spread(
+    params: MachineParams,
+    controller: PID,
+    delay_s: float,
+    actuator_kind: ActuatorKind = "delay",
+    n: int = 60,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Bandwidth and Ms of ``controller`` on the identified plant as 95 % intervals: the
+    plant parameters drawn from their covariance (``[identified].covariance``, seeded), the
+    delay from its interval; a draw with an unstable loop counts as unstable."""
+    from hhc.analysis.frequency import bandwidth_hz, peak_sensitivity
+    from hhc.models.identified import plant_from_vector
+
+    ident = params.identified
+    assert ident is not None
+    mean = np.array(ident.parameter_vector())
+    rng = np.random.default_rng(seed)
+    if ident.covariance:
+        cov = np.array(ident.covariance)
+        draws = rng.multivariate_normal(mean, cov, size=n, check_valid="ignore", method="eigh")
+    else:
+        draws = np.repeat(mean[None, :], n, axis=0)
+    lo, hi = ident.delay_s_interval
+    sd = max(hi - lo, 0.0) / (2 * 1.959964)
+    delays = np.maximum(delay_s + sd * rng.standard_normal(n), 0.0)
+    bws, mss, unstable = [], [], 0
+    for theta, d in zip(draws, delays, strict=True):
+        theta = np.asarray(theta).copy()
+        theta[1::2] = np.maximum(theta[1::2], 1e-3)  # frequencies stay positive
+        theta[[2, 4]] = np.maximum(theta[[2, 4]], 1e-3)  # pole damping: the fit's lower bound
+        loop = (
+            velocity_command_path(params, actuator_kind, delay_s=float(d))
+            * controller.tf()
+            * control.tf(plant_from_vector(theta))
+        )
+        if not stability(loop).stable:
+            unstable += 1
+            continue
+        bws.append(bandwidth_hz(loop, "S=0dB"))
+        mss.append(peak_sensitivity(loop)[0])
+
+    def iv(x: list[float]) -> list[float] | None:
+        x = [v for v in x if math.isfinite(v)]
+        return [float(np.percentile(x, 2.5)), float(np.percentile(x, 97.5))] if x else None
+
+    return {
+        "draws": n,
+        "seed": seed,
+        "unstable_share": unstable / n,
+        "bandwidth_hz_interval": iv(bws),
+        "ms_interval": iv(mss),
+        "method": "plant parameters drawn from the identification's covariance, delay from its interval",
+    }

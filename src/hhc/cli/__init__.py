@@ -7,24 +7,39 @@ status 2, never a traceback.
 from __future__ import annotations
 
 import sys
+import warnings
+from typing import Any
 
 import typer
 
 from hhc.cli.app import app
+from hhc.cli.common import refresh_help
 from hhc.errors import InputError
+from hhc.models.plants import PlantWarning
 
 __all__ = ["app", "main"]
+
+
+def _show_warning(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
+    """A warning as one line on stderr: ``hhc: warning: ...``."""
+    print(f"hhc: warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``hhc`` console script."""
     command = typer.main.get_command(app)
+    refresh_help(command)
     if argv is None:
         argv = sys.argv[1:]
     if not argv:
         argv = ["--help"]
     try:
-        command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", PlantWarning)
+            warnings.showwarning = _show_warning
+            status = command.main(args=argv, prog_name="hhc", standalone_mode=False)
+        if isinstance(status, int) and status:  # typer.Exit(code) returns its code here
+            sys.exit(status)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:
@@ -32,6 +47,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1)
     except InputError as exc:
         print(f"hhc: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as exc:  # a file that cannot be read or written (disk full, ...): one line
+        where = f"'{exc.filename}': " if exc.filename else ""
+        print(f"hhc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
         # typer's usage errors (bad option value, missing argument) carry exit code 2 and

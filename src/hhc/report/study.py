@@ -1,4 +1,4 @@
-"""Everything the study report shows, computed by the same code as the commands (issue 6).
+"""Everything the study report shows, computed by the same code as the commands.
 
 :func:`run_report` runs, for one machine:
 
@@ -64,7 +64,7 @@ class ReportPlan:
     """What the report covers. The defaults are the full paper reproduction."""
 
     params: MachineParams = field(default_factory=MachineParams)
-    plant: str = "published"
+    plant: str = "auto"
     scenarios: tuple[str, ...] = ("paper-blocks",)
     controllers: tuple[str, ...] = DESIGN_NAMES
     overrides: dict[str, Any] = field(default_factory=dict)
@@ -108,7 +108,7 @@ class Report:
         """The report's numbers as JSON: each part is its command's ``--json`` object."""
         return {
             "machine": self.plan.params.model_dump(),
-            "plant": self.plan.plant,
+            "plant": self.limits.plant_kind,
             "limits": self.limits.to_dict(),
             "experiments": [r.to_dict() for r in self.experiments],
             "comparisons": [c.to_dict() for c in self.comparisons],
@@ -133,9 +133,9 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
             )
     sweeps = []
     for name in plan.sweeps:
-        spec, source = load_sweep(name)
-        spec = spec.model_copy(update={"fixed": {**machine, **spec.fixed}})
-        sweeps.append(plan_sweep(spec, source))
+        sweep_spec, sweep_source = load_sweep(name)
+        sweep_spec = sweep_spec.model_copy(update={"fixed": {**machine, **sweep_spec.fixed}})
+        sweeps.append(plan_sweep(sweep_spec, sweep_source))
     steps = 2 + len(experiments) + len(compared) * len(plan.controllers) + len(sweeps)
     done = 0
 
@@ -155,6 +155,10 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
         tick(spec.name)
     comparisons = []
     for spec, source in compared:
+
+        def compared_tick(name: str, i: int, n: int, s: str = spec.name) -> None:
+            tick(f"{s}: {name}")
+
         comparisons.append(
             compare_controllers(
                 spec,
@@ -165,7 +169,7 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
                 None,
                 plan.robust_runs,
                 speed=plan.speed,
-                progress=lambda name, i, n, s=spec.name: tick(f"{s}: {name}"),
+                progress=compared_tick,
             )
         )
     runs = []

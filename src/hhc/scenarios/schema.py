@@ -11,12 +11,27 @@ version, never a silent edit.
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
+from hhc.controllers.design import Design
+from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.registry import design_entry
 from hhc.errors import InputError
+from hhc.models.plants import PLANT_KINDS
+from hhc.sim.config import ControllerConfig
 
 __all__ = [
     "Scenario",
@@ -30,19 +45,27 @@ __all__ = [
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
 
 
+def _known_plant(kind: str) -> str:
+    if kind != "auto" and kind not in PLANT_KINDS:
+        raise ValueError("one of " + ", ".join(repr(k) for k in ("auto", *PLANT_KINDS)))
+    return kind
+
+
 class PlantSpec(_Spec):
     """``published`` (Eq. 20), ``linearized`` (Eqs. 17-19), ``nonlinear`` (Eqs. 1-16, started
     at the static equilibrium of the reference height; the tires feel the terrain unless
-    ``travel.header_only``) or ``testbed`` (Fig. 5: G/s)."""
+    ``travel.header_only``), ``testbed`` (Fig. 5: G/s), ``auto`` (``published`` for the paper
+    combine's mechanics, else ``nonlinear``) or a kind registered with
+    :func:`hhc.models.plants.register_plant_kind`."""
 
-    kind: Literal["published", "linearized", "nonlinear", "testbed"] = "published"
+    kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
         None,
         gt=0,
@@ -81,37 +104,49 @@ class SensorSpec(_Spec):
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
 
 
-class PreviewSpec(_Spec):
-    """Look-ahead preview sources (used by the ``lookahead-*`` designs)."""
+def _default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of the dataclass ``cls``: the one home of that default."""
+    return cls.__dataclass_fields__[name].default  # type: ignore[attr-defined]
 
-    lead_m: NonNegFloat = 3.0
-    sample_rate_hz: PositiveFloat = 50.0
-    noise_std_m: NonNegFloat = 0.01
-    outlier_rate: float = Field(0.05, ge=0, le=1)
-    outlier_height_m: NonNegFloat = 0.15
-    median_window: int = Field(7, ge=1)
-    map_resolution_m: PositiveFloat = 1.0
-    map_noise_std_m: NonNegFloat = 0.01
-    map_bias_m: float = Field(0.0, gt=-1, lt=1)
-    gnss_error_std_m: NonNegFloat = 0.05
-    gnss_correlation_s: PositiveFloat = 10.0
-    latency_s: NonNegFloat = 0.05
-    inverse: Literal["kinematic", "full"] = "full"
-    filter_s: PositiveFloat = 0.1
+
+class PreviewSpec(_Spec):
+    """Look-ahead preview sources (used by the ``lookahead-*`` designs). The defaults are
+    those of :class:`~hhc.controllers.lookahead.TerrainSensor`, ``TerrainMap``,
+    ``SelfMeasuredGround`` and :class:`~hhc.controllers.design.Design`, except that a
+    scenario runs the commissioning test (``identify_delay``) unless told not to."""
+
+    lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
+    sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
+    noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
+    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
+    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
+    map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
+    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
+    gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
+    latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
+    inverse: Literal["kinematic", "full"] = _default(Design, "inverse")
+    filter_s: PositiveFloat = _default(Design, "filter_s")
     #: commissioning test: the controller measures its machine's effective delay
     identify_delay: bool = True
-    identified_hedge_s: NonNegFloat = 0.02
+    identified_hedge_s: NonNegFloat = _default(Design, "identified_hedge_s")
     #: ground under the tires: "self-measured" (height sensor + header accelerometer) or "preview"
     tire_ground: Literal["self-measured", "preview"] = "self-measured"
-    accel_noise_m_s2_rt_hz: NonNegFloat = 0.001
-    ground_crossover_hz: PositiveFloat = 0.1
+    accel_noise_m_s2_rt_hz: NonNegFloat = _default(SelfMeasuredGround, "accel_noise_m_s2_rt_hz")
+    ground_crossover_hz: PositiveFloat = _default(SelfMeasuredGround, "crossover_hz")
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
 
 
-DesignName = Literal[
-    "pi-eq30", "pi-tuned", "smith", "lqg", "skyhook", "lookahead-sensor", "lookahead-map"
-]
+def _known_design(name: str) -> str:
+    design_entry(name)  # a ValueError names the registered designs
+    return name
+
+
+#: A design name of :data:`hhc.controllers.registry.DESIGNS`.
+DesignName = Annotated[str, AfterValidator(_known_design)]
 
 
 class ControllerSpec(_Spec):
@@ -120,15 +155,38 @@ class ControllerSpec(_Spec):
 
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
-    kind: Literal["p", "pi", "pid"] = "pi"
-    kp_m_s_per_m: NonNegFloat = 0.1482
-    ki_m_s_per_m_s: NonNegFloat = 0.018
-    kd_m_s_per_m_per_s: NonNegFloat = 0.0
-    derivative_filter_s: NonNegFloat = 0.01
-    dead_zone_m: NonNegFloat = 0.0
-    anti_windup: Literal["clamping", "back-calculation", "none"] = "clamping"
-    tracking_time_s: PositiveFloat = 1.0
-    period_s: PositiveFloat | None = None
+    kind: Literal["p", "pi", "pid"] = _default(ControllerConfig, "kind")
+    kp_m_s_per_m: NonNegFloat = _default(ControllerConfig, "kp_m_s_per_m")
+    ki_m_s_per_m_s: NonNegFloat = _default(ControllerConfig, "ki_m_s_per_m_s")
+    kd_m_s_per_m_per_s: NonNegFloat = _default(ControllerConfig, "kd_m_s_per_m_per_s")
+    derivative_filter_s: NonNegFloat = _default(ControllerConfig, "derivative_filter_s")
+    dead_zone_m: NonNegFloat = _default(ControllerConfig, "dead_zone_m")
+    anti_windup: Literal["clamping", "back-calculation", "none"] = _default(
+        ControllerConfig, "anti_windup"
+    )
+    tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
+    period_s: PositiveFloat | None = Field(
+        None,
+        description="controller period, s (None: continuous gains; a sampled design takes "
+        "its registry default)",
+    )
+    ms_max: PositiveFloat | None = Field(
+        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+    )
+
+    def design_settings(self) -> dict[str, Any]:
+        """The named design's settings: its registry defaults, updated by this table.
+
+        Examples
+        --------
+        >>> ControllerSpec(design="smith", ms_max=1.8).design_settings()
+        {'ms_max': 1.8, 'period_s': 0.01}
+        """
+        if self.design is None:
+            return {}
+        entry = design_entry(self.design)
+        given = {"period_s": self.period_s, "ms_max": self.ms_max}
+        return {k: given[k] if given.get(k) is not None else v for k, v in entry.defaults.items()}
 
 
 class ReferenceSpec(_Spec):
@@ -198,9 +256,14 @@ class CsvTerrain(_Spec):
     """A measured profile: CSV with distance and elevation columns (units in the header)."""
 
     kind: Literal["csv"]
-    path: str
+    path: str = Field(description="the CSV file; a relative path is relative to the scenario file")
     distance_unit: str | None = None
     elevation_unit: str | None = None
+    beyond_end: Literal["error", "hold"] = Field(
+        "error",
+        description="a run whose header would pass the profile's last distance is an error, "
+        "or 'hold': the last elevation is held beyond it",
+    )
 
 
 TerrainSpec = Annotated[
@@ -228,7 +291,7 @@ class TravelSpec(_Spec):
     start_m: float = 0.0
 
 
-class SweepSpec(_Spec):
+class SineSweepSpec(_Spec):
     """Closed-loop sine sweeps of the reference on level ground (Fig. 9)."""
 
     frequencies_hz: list[PositiveFloat] = Field(min_length=1)
@@ -246,14 +309,25 @@ class ScenarioCase(_Spec):
     set: dict[str, Any] = Field(default_factory=dict)
 
 
+#: The value of ``duration_s`` that drives a CSV terrain to its end.
+PROFILE = "profile"
+
+
 class Scenario(_Spec):
     """One validated scenario (see the module docstring)."""
+
+    #: whether ``duration_s`` came from ``duration_s = "profile"`` (kept for the cases)
+    _duration_from_profile: bool = PrivateAttr(default=False)
 
     name: str = Field(min_length=1)
     version: int = Field(ge=1)
     description: str = ""
     experiment: Literal["time", "sine-sweep"] = "time"
-    duration_s: PositiveFloat = 60.0
+    duration_s: PositiveFloat = Field(
+        60.0,
+        description='run length, s; "profile" in the file: drive a CSV terrain to its end '
+        "(last distance - travel.start_m) / travel.speed_m_s",
+    )
     dt_s: PositiveFloat = 0.001
     band_m: PositiveFloat = 0.05
     machine: dict[str, Any] = Field(default_factory=dict)
@@ -264,7 +338,7 @@ class Scenario(_Spec):
     reference: ReferenceSpec = ReferenceSpec()
     terrain: TerrainSpec = FlatTerrain()
     travel: TravelSpec = TravelSpec()
-    sweep: SweepSpec | None = None
+    sweep: SineSweepSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(
@@ -287,6 +361,8 @@ class Scenario(_Spec):
         itself, under its own name, when it has none. ``overrides`` (``--set``) are applied
         after each case's own keys, so the command line wins."""
         base = self.model_dump(exclude={"cases"})
+        if self._duration_from_profile:  # each case drives its own profile at its own speed
+            base["duration_s"] = PROFILE
         if not self.cases:
             if not overrides:
                 return [(self.name, self)]
@@ -351,10 +427,53 @@ _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv
 
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
+    from_profile = data.get("duration_s") == PROFILE
+    if from_profile:
+        data = {**data, "duration_s": _profile_duration(data, source)}
     try:
-        return Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data)
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
+    scenario._duration_from_profile = from_profile
+    from hhc.resources import check_scenario_size
+
+    check_scenario_size(scenario, source)  # steps and samples, before anything is allocated
+    return scenario
+
+
+def _profile_duration(data: dict[str, Any], source: str) -> float:
+    """The run length that drives the header over a CSV terrain to its last distance, s."""
+    try:  # the rest of the scenario first: terrain, travel and step as validated
+        trial = Scenario.model_validate({**data, "duration_s": 1.0})
+    except ValidationError as err:
+        raise InputError(validation_message(err, source)) from None
+    terrain, travel = trial.terrain, trial.travel
+    if not isinstance(terrain, CsvTerrain):
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' with terrain.kind = {terrain.kind!r}: "
+            "expected a CSV terrain (terrain.kind = 'csv') to take the length from, or a "
+            "duration in s"
+        )
+    if travel.speed_m_s <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile' at travel.speed_m_s = "
+            f"{travel.speed_m_s:g}: expected a speed > 0 m/s to drive the profile"
+        )
+    from hhc.terrain.measured import read_terrain_csv
+
+    profile = read_terrain_csv(
+        terrain.path, distance_unit=terrain.distance_unit, elevation_unit=terrain.elevation_unit
+    )
+    end_m = float(profile.distance_m[-1])
+    length_m = end_m - travel.start_m
+    if length_m <= 0:
+        raise InputError(
+            f"{source}: key 'duration_s' = 'profile': the profile ends at {end_m:g} m, before "
+            f"travel.start_m = {travel.start_m:g} m; expected a start inside the profile"
+        )
+    # whole steps that keep the header on the profile (1e-9: 300 m at 3 m/s is 100 s)
+    steps = math.floor(length_m / travel.speed_m_s / trial.dt_s + 1e-9)
+    return steps * trial.dt_s
 
 
 def parse_override(text: str) -> tuple[str, Any]:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -107,9 +107,16 @@ class ControllerConfig:
         integrator. Empty: none (the state evolves linearly whatever the actuator does).
 
     The gains, derivative filter, anti-windup and tracking time are ignored by kind "lti".
+
+    Examples
+    --------
+    >>> from hhc.sim import ControllerConfig
+    >>> c = ControllerConfig()  # the PI of Eq. (30)
+    >>> c.kind, c.kp_m_s_per_m, c.ki_m_s_per_m_s
+    ('pi', 0.1482, 0.018)
     """
 
-    kind: Literal["p", "pi", "pid"] = "pi"
+    kind: Literal["p", "pi", "pid", "lti"] = "pi"
     kp_m_s_per_m: float = 0.1482
     ki_m_s_per_m_s: float = 0.018
     kd_m_s_per_m_per_s: float = 0.0
@@ -413,14 +420,14 @@ class ActuatorConfig:
     @classmethod
     def from_machine(cls, params: MachineParams, **overrides: object) -> ActuatorConfig:
         """k_hydr, T, valve bandwidth and damping from a :class:`MachineParams`."""
-        base = dict(
+        base: dict[str, Any] = dict(
             k_hydr_m_s_A=params.k_hydr_m_s_A,
             delay_s=params.delay_s,
             valve_bandwidth_hz=params.valve_bandwidth_hz,
             valve_damping=params.valve_damping,
         )
         base.update(overrides)
-        return cls(**base)  # type: ignore[arg-type]
+        return cls(**base)
 
     @property
     def valve_omega_rad_s(self) -> float:
@@ -488,6 +495,12 @@ class StepConfig:
         A run whose header height deviation leaves +-bound is stopped and reported diverged.
     plant_kind : int
         :data:`hhc.sim.plant.PLANT_LINEAR_ZOH` (exact, default) or ``PLANT_LINEAR_RK4``.
+
+    Examples
+    --------
+    >>> from hhc.sim import StepConfig
+    >>> StepConfig(duration_s=2.0).n_steps
+    2000
     """
 
     duration_s: float = 60.0

@@ -1,4 +1,4 @@
-"""Robustness: every controller on seeded perturbations of the machine (issue 5).
+"""Robustness: every controller on seeded perturbations of the machine.
 
 The perturbation set: header mass and inertia, tire stiffness and damping each within
 +-20 % of nominal (the header inertia is perturbed about its own centre of gravity and
@@ -17,10 +17,18 @@ from typing import Any
 import numpy as np
 
 from hhc.params.machine import MachineParams
-from hhc.scenarios.runner import run_scenario
+from hhc.scenarios.case import Case, scenario_case
+from hhc.scenarios.runner import run_case
 from hhc.scenarios.schema import Scenario
 
-__all__ = ["PERTURBATIONS", "perturbation_samples", "RobustnessResult", "robustness_study"]
+__all__ = [
+    "PERTURBATIONS",
+    "perturbation_samples",
+    "describe_perturbations",
+    "perturbed_cases",
+    "RobustnessResult",
+    "robustness_study",
+]
 
 #: name -> (kind, low, high): "scale" multiplies the machine's value, "value" sets it.
 PERTURBATIONS: dict[str, tuple[str, float, float]] = {
@@ -33,6 +41,45 @@ PERTURBATIONS: dict[str, tuple[str, float, float]] = {
     "actuator.delay_s": ("value", 0.2, 0.4),
     "machine.valve_bandwidth_hz": ("value", 5.0, 15.0),
 }
+
+
+#: How :func:`describe_perturbations` names the perturbed keys.
+_NAMES = {
+    "machine.m_h_kg": "header mass",
+    "header_cg_inertia": "header inertia",
+    "machine.k_f_N_m": "front tire stiffness",
+    "machine.k_r_N_m": "rear tire stiffness",
+    "machine.b_f_N_s_m": "front tire damping",
+    "machine.b_r_N_s_m": "rear tire damping",
+    "actuator.delay_s": "delay",
+    "machine.valve_bandwidth_hz": "valve",
+}
+_UNITS = {"actuator.delay_s": "s", "machine.valve_bandwidth_hz": "Hz"}
+
+
+def describe_perturbations() -> str:
+    """The perturbation set of :data:`PERTURBATIONS` in words (for reports).
+
+    Examples
+    --------
+    >>> describe_perturbations()
+    'header mass, header inertia, front tire stiffness, rear tire stiffness, front tire damping and rear tire damping ±20 %, delay 0.2-0.4 s, valve 5-15 Hz'
+    """
+    scaled: dict[tuple[float, float], list[str]] = {}
+    parts = []
+    for key, (kind, lo, hi) in PERTURBATIONS.items():
+        if kind == "scale":
+            scaled.setdefault((lo, hi), []).append(_NAMES.get(key, key))
+        else:
+            parts.append(f"{_NAMES.get(key, key)} {lo:g}-{hi:g} {_UNITS.get(key, '')}".strip())
+    groups = []
+    for (lo, hi), names in scaled.items():
+        what = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        if abs((1 - lo) - (hi - 1)) < 1e-12:
+            groups.append(f"{what} ±{100 * (hi - 1):g} %")
+        else:
+            groups.append(f"{what} x{lo:g}-{hi:g}")
+    return ", ".join(groups + parts)
 
 
 def perturbation_samples(
@@ -93,31 +140,44 @@ class RobustnessResult:
         return float(max(r["rms_error_m"] for r in self.runs))
 
 
+def split_sample(sample: dict[str, Any]) -> tuple[dict[str, Any], float | None, bool | None]:
+    """A sample of :func:`perturbation_samples` as (machine changes, delay_s, valve)."""
+    machine = {k.split(".", 1)[1]: v for k, v in sample.items() if k.startswith("machine.")}
+    return machine, sample.get("actuator.delay_s"), sample.get("actuator.valve")
+
+
+def perturbed_cases(case: Case, n: int, seed: int) -> tuple[list[dict[str, Any]], list[Case]]:
+    """``n`` seeded samples and the case on each perturbed machine, controller kept."""
+    samples = perturbation_samples(n, seed, case.machine, case.step.dt_s)
+    cases = []
+    for s in samples:
+        machine, delay_s, valve = split_sample(s)
+        cases.append(case.perturbed(machine, delay_s=delay_s, valve=valve))
+    return samples, cases
+
+
 def robustness_study(
-    scenario: Scenario,
+    case: Case | Scenario,
     source: str = "scenario",
     overrides: dict[str, Any] | None = None,
     n: int = 20,
     seed: int = 0,
-    case: str | None = None,
+    case_name: str | None = None,
+    *,
+    nominal: dict[str, Any] | None = None,
 ) -> RobustnessResult:
-    """Run one case (default the last) nominally and on ``n`` seeded perturbations.
+    """Run a case nominally and on ``n`` seeded perturbations of its machine.
 
-    A named controller design is made once for the nominal case and kept for every
-    perturbed run: the perturbations are what the controller does not know.
+    ``case`` is a built :class:`~hhc.scenarios.case.Case`, or a scenario whose case
+    ``case_name`` (default the last, with ``overrides``) is built. The controller is the
+    case's, designed once for the nominal machine and kept for every perturbed run: the
+    perturbations are what the controller does not know. ``nominal``: the summary of the
+    nominal run if it was run already.
     """
-    overrides = dict(overrides or {})
-    last, base = scenario.case_spec(source, overrides, case)
-    from hhc.params.io import machine_from_mapping
-
-    machine = machine_from_mapping(base.machine, source=f"{source}: [machine]")
-    nominal = run_scenario(scenario, source, overrides=overrides, only=last).cases[0].summary()
-    samples = perturbation_samples(n, seed, machine, base.dt_s)
-    # the controller is designed once, for the nominal machine; only the plant is perturbed
-    runs = [
-        run_scenario(scenario, source, overrides={**overrides, **s}, only=last, design_basis=base)
-        .cases[0]
-        .summary()
-        for s in samples
-    ]
+    if isinstance(case, Scenario):
+        case = scenario_case(case, source, overrides, case_name)
+    if nominal is None:
+        nominal = run_case(case).summary()
+    samples, cases = perturbed_cases(case, n, seed)
+    runs = [run_case(c).summary() for c in cases]
     return RobustnessResult(nominal, runs, samples)

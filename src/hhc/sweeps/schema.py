@@ -1,4 +1,4 @@
-"""The sweep file of ``hhc sweep`` (issue 6, what-if sweeps): which scenario keys vary, and how.
+"""The sweep file of ``hhc sweep`` (what-if sweeps): which scenario keys vary, and how.
 
 A sweep file is TOML validated here (pydantic, unknown keys and NaN/inf refused)::
 
@@ -32,13 +32,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hhc.errors import InputError
+from hhc.io import read_text
 from hhc.scenarios.schema import DesignName, validation_message
 
 __all__ = ["ParameterSpec", "SweepSpec", "parse_sweep", "load_sweep", "shipped_sweeps"]
 
 
 class _Spec(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class ParameterSpec(_Spec):
@@ -84,12 +85,23 @@ class SweepSpec(_Spec):
         """The swept keys, in file order (the table's parameter columns)."""
         return [p.path for p in self.parameters]
 
+    @property
+    def n_points(self) -> int:
+        """How many points the sweep has, counted without making them."""
+        if self.mode == "random":
+            return int(self.n_samples or 0)
+        return math.prod(
+            len(p.values) if p.values is not None else int(p.count or 0) for p in self.parameters
+        )
+
     def axis_values(self, index: int) -> list[Any]:
         """The grid values of parameter ``index`` (explicit values or the linspace)."""
         p = self.parameters[index]
         if p.values is not None:
             values = list(p.values)
         else:
+            # the validator admits a parameter without values only with all three
+            assert p.start is not None and p.stop is not None and p.count is not None
             # 12 significant digits: 0.3 rather than linspace's 0.30000000000000004
             values = [float(f"{v:.12g}") for v in np.linspace(p.start, p.stop, p.count)]
         return [_rounded(v, p.resolution) for v in values]
@@ -101,6 +113,7 @@ class SweepSpec(_Spec):
             return [
                 dict(zip(self.paths, combo, strict=False)) for combo in itertools.product(*axes)
             ]
+        assert self.n_samples is not None  # the validator requires it in random mode
         rng = np.random.default_rng(self.seed)
         low = np.array([p.low for p in self.parameters])
         high = np.array([p.high for p in self.parameters])
@@ -224,13 +237,12 @@ def load_sweep(name_or_path: str | Path) -> tuple[SweepSpec, str]:
     else:
         path = Path(name_or_path)
         source = f"sweep file '{path}'"
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
+        if not path.exists():
             raise InputError(
-                f"{source}: cannot be read ({err.strerror}); expected a TOML file "
+                f"{source}: no such file; expected a TOML file "
                 f"or a shipped sweep ({', '.join(sorted(shipped))})"
-            ) from None
+            )
+        text = read_text(path, source)  # UTF-8 (BOM accepted) or one line
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -1,0 +1,129 @@
+"""What the ``hhc`` commands share: the console, the common options and choices, JSON output."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+
+from hhc.controllers.registry import describe_designs, design_names
+from hhc.params import MachineParams, load_machine
+
+console = Console()
+
+#: The designs of the registry (:mod:`hhc.controllers.registry` imports nothing heavy).
+DESIGNS = design_names()
+
+
+def designs_help(prefix: str = "Comma-separated designs") -> str:
+    """The help of a ``--controllers`` option: every design with its registry defaults."""
+    return f"{prefix}: " + "; ".join(f"{name}: {text}" for name, text in describe_designs()) + "."
+
+
+def refresh_help(command: Any) -> None:
+    """Set the ``--controllers`` help of every command from the registry as it is now
+    (the typer declarations are read once, at import)."""
+    for name, sub in getattr(command, "commands", {}).items():
+        for param in sub.params:
+            if param.name == "controllers":
+                prefix = (
+                    "Also analyse these designs (comma-separated) with the machine's delay"
+                    if name == "limits"
+                    else "Comma-separated designs"
+                )
+                param.help = designs_help(prefix)
+
+
+class PlantChoice(str, Enum):
+    auto = "auto"
+    published = "published"
+    linearized = "linearized"
+    nonlinear = "nonlinear"
+    identified = "identified"
+
+
+class InputChoice(str, Enum):
+    velocity = "velocity"
+    force = "force"
+
+
+class ActuatorChoice(str, Enum):
+    delay = "delay"
+    valve = "valve"
+
+
+MachineOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--machine",
+        help="TOML file overriding machine parameters (see `hhc machine`).",
+        dir_okay=False,
+    ),
+]
+JsonOption = Annotated[
+    bool, typer.Option("--json", help="Print one JSON object instead of tables.")
+]
+
+
+HeightOption = Annotated[
+    float | None,
+    typer.Option("--height", help="Header height set point, m (default: the machine's h_set_m)."),
+]
+
+
+def _machine(path: Path | None) -> MachineParams:
+    return load_machine(path) if path is not None else MachineParams()
+
+
+def _print_json(obj: Any) -> None:
+    from hhc.output import dumps_json
+
+    typer.echo(dumps_json(obj))  # NaN and inf as null
+
+
+def _controller_names(names: str) -> list[str]:
+    """The designs of ``--controllers a,b``: at least one, each known, none twice."""
+    from hhc.errors import InputError
+
+    wanted = [n.strip() for n in names.split(",")]
+    if not any(wanted):
+        raise InputError(
+            f"--controllers = {names!r}: no controller named; expected names from {', '.join(DESIGNS)}"
+        )
+    unknown = [n for n in wanted if n not in DESIGNS]
+    if unknown:
+        raise InputError(
+            f"--controllers {','.join(n or '(empty name)' for n in unknown)}: unknown; "
+            f"expected comma-separated names from {', '.join(DESIGNS)}"
+        )
+    twice = sorted({n for n in wanted if wanted.count(n) > 1})
+    if twice:
+        raise InputError(f"--controllers = {names!r}: {', '.join(twice)} twice; expected each once")
+    return wanted
+
+
+def _progress(show: bool):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        disable=not show,
+        transient=True,
+    )
+
+
+def machine_overrides(path: Path | None) -> dict[str, Any]:
+    """Scenario overrides that put the machine file ``path`` in place of the scenario's
+    ``[machine]`` table (checked first, so a bad file gives its own one-line error)."""
+    if path is None:
+        return {}
+    import tomllib
+
+    load_machine(path)
+    return {"machine": tomllib.loads(path.read_text(encoding="utf-8"))}
