@@ -312,6 +312,8 @@ def _lin(arr, k, f):
     """arr linear between grid samples: the value at t_k + f dt (f in [0, 1])."""
     if f == 0.0:
         return arr[k]
+    if f == 1.0:
+        return arr[k + 1]
     return arr[k] + f * (arr[k + 1] - arr[k])
 
 
@@ -482,6 +484,8 @@ def _hist(tau, left, eps, ht, hva, hvb, hda, hdb, ptr):
     if q + 1 >= cnt:
         return hvb[i0]
     i1 = (q + 1) % cap
+    if hdb[i0] == 0.0 and hda[i1] == 0.0 and hva[i1] == hvb[i0]:
+        return hvb[i0]  # held (a sampled controller's command): exactly constant
     t0 = ht[i0]
     hh = ht[i1] - t0
     s = (tau - t0) / hh
