@@ -1,26 +1,29 @@
-"""Benchmark hhc's closed-loop engine against python-control baselines; prints JSON.
+"""Benchmark hhc's closed-loop engine at equal accuracy against baselines; prints one JSON object.
 
-All cases: 60 s at a 1 ms step, delay T = 0.3 s (Section III-A), PI of Eq. (30).
+Every method's result is measured against the **continuous** loop: the method of steps
+with scipy ``solve_ivp`` (DOP853, rtol 1e-12 linear / 1e-10 nonlinear), restarted at
+every corner and delayed corner and at every saturation crossing
+(:mod:`hhc.sim.reference`). For each method and each accuracy (max |h - h_ref| <= 1e-4 m
+and <= 1e-6 m over 60 s) the benchmark finds the cheapest setting that reaches it (hhc:
+the largest step of a list; Pade: the lowest order; solve_ivp: the loosest rtol) and
+times one run with it. A method that never reaches it reports the best it reached.
 
-a. Eq. (20) plant, PI, exact delay. Baseline: python-control with a Pade(5) delay and
-   ``control.forced_response`` on the closed loop.
-b. The nonlinear plant (Eqs. 1-16, :class:`hhc.sim.NonlinearPlant`, from the equilibrium
-   of the 0.2 m set point, a 0.2 m reference step at 1 s) with delay, the Eq. (22) valve,
-   current and velocity saturation, valve dead band and a position dead zone. Baseline:
-   ``control.input_output_response`` on one python-control ``NonlinearIOSystem`` of the
-   same loop (the multibody model through its compiled kernel, the same nonlinearities,
-   a Pade(5) delay).
-c. A batch of 1000 runs of (b) over seeded ISO 8608 class C terrain (2 m/s, the tires on
-   the terrain too, so it drives the body), reference = set point: runs per second.
+a. Eq. (20), the PI of Eq. (30), exact 0.3 s delay, block terrain under the header
+   (0.15 m trapezoids, 1 m ramps, 3 m tops, 15 m apart, at 2 m/s; reference 0.2 m).
+   Baselines: python-control ``forced_response`` on the closed loop with a Pade delay;
+   ``input_output_response`` on a ``NonlinearIOSystem`` of the same loop (Pade delay)
+   with the right-hand side in Python and compiled (numba); ``solve_ivp`` method of steps.
+b. The nonlinear loop: multibody model (Eqs. 1-16) from the 0.2 m equilibrium, Eq. (22)
+   valve, current limit 1.5 A, velocity limit 0.04 m/s, valve dead band 0.02 A, the PI of
+   Eq. (30), 0.3 s delay; the reference ramps 0.2 m up over 1 s at t = 1 s.
+   Baselines: ``input_output_response`` with the multibody right-hand side in Python
+   (the kernel's ``py_func``) and compiled; ``solve_ivp`` method of steps.
+c. 1000 runs of (b)'s loop over seeded ISO 8608 class C terrain (2 m/s, the tires on the
+   terrain too), at (b)'s step for 1e-4 m, in one compiled batch call (numba prange).
 
-Deviations are the largest |h - h_ref_solution| against exact-delay method-of-steps
-references (scipy ``solve_ivp``, DOP853, rtol 1e-10): :func:`hhc.sim.reference.reference_response`
-for (a), :func:`~hhc.sim.reference.reference_response_nonlinear` for (b) and run 0 of (c). hhc times
-are medians over repeats after a warm-up run (numba compilation excluded) and include
-building the loop (discretization) and sampling the inputs.
-
-Usage: ``python benchmarks/bench_simulate.py [--quick]`` (``--quick``: 100 batch runs, no (b)
-baseline and no nonlinear references, for a smoke test).
+hhc times are medians after a warm-up run (numba compilation excluded) and include
+building the loop. Usage: ``python benchmarks/bench_simulate.py [--quick]`` (``--quick``:
+10 s runs, 100 batch runs, one accuracy; a smoke test, not the figures).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import json
 import math
 import os
 import platform
+import subprocess
 import sys
 import time
 
@@ -39,7 +43,6 @@ import numpy as np
 
 from hhc import paper
 from hhc.models import multibody as mb
-from hhc.models.published import published_plant
 from hhc.params.machine import MachineParams
 from hhc.sim import (
     ActuatorConfig,
@@ -51,13 +54,21 @@ from hhc.sim import (
     published,
 )
 from hhc.sim.reference import ReferenceLoop, reference_response, reference_response_nonlinear
-from hhc.terrain import Travel, iso8608_profile
+from hhc.terrain import TrapezoidBlocks, Travel, iso8608_profile
 
-DURATION_S = 60.0
-DT_S = 1e-3
 KP, KI = paper.EQ30_KP, paper.EQ30_KI
 DELAY_S = paper.DELAY_S
-STEP_AT_S = 1.0
+TOLS_M = (1e-4, 1e-6)
+DT_CANDIDATES_S = (0.05, 0.025, 0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005)  # divide OUT_DT_S
+OUT_DT_S = 0.05  # deviations are measured on this common grid (every method has it)
+BLOCKS = TrapezoidBlocks(
+    height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=3, start_m=5.0
+)
+SPEED_M_S = 2.0
+MACHINE = MachineParams()
+B_ACT = ActuatorConfig(
+    delay_s=DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02
+)
 
 
 def _median_time(fn, repeats: int) -> tuple[float, object]:
@@ -70,74 +81,209 @@ def _median_time(fn, repeats: int) -> tuple[float, object]:
     return float(np.median(times)), out
 
 
-def _step(height_m: float):
-    return lambda t: np.where(np.asarray(t) >= STEP_AT_S, height_m, 0.0)
+def _timed(fn) -> tuple[float, object]:
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
 
 
-# --- case a ---------------------------------------------------------------------------------
-def case_a(repeats: int, duration_s: float = DURATION_S) -> dict:
-    ref = _step(0.1)
-    step = StepConfig(duration_s=duration_s, dt_s=DT_S)
-    ctrl = ControllerConfig.pi(KP, KI)
-    act = ActuatorConfig(delay_s=DELAY_S)
+def _grid(duration_s: float) -> np.ndarray:
+    return np.arange(int(round(duration_s / OUT_DT_S)) + 1) * OUT_DT_S
 
-    # both sides start from a built plant model and time building the loop and simulating
+
+def _dev(h: np.ndarray, h_ref: np.ndarray) -> float:
+    h = np.asarray(h, dtype=float).ravel()
+    return float(np.max(np.abs(h - h_ref))) if np.all(np.isfinite(h)) else math.inf
+
+
+def _search(settings, run, tol: float, h_ref: np.ndarray) -> dict:
+    """The first setting (cheapest first) whose run reaches ``tol``; else the best."""
+    best = None
+    for s in settings:
+        try:
+            t, h = _timed(lambda s=s: run(s))
+            d = _dev(h, h_ref)
+        except Exception as err:  # a setting the method cannot run
+            d, t = math.inf, math.nan
+            print(f"  {s!r}: {type(err).__name__}: {err}"[:200], file=sys.stderr)
+        entry = {"setting": s, "time_s": t, "max_dev_m": d, "reached": d <= tol}
+        if entry["reached"]:
+            return entry
+        if best is None or d < best["max_dev_m"]:
+            best = entry
+    return best
+
+
+# --- the Pade loop as python-control objects -----------------------------------------------
+def _pade_ss(order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    d = control.ss(control.tf(*control.pade(DELAY_S, order)))
+    return np.asarray(d.A), np.asarray(d.B)[:, 0], np.asarray(d.C)[0], float(d.D[0, 0])
+
+
+# --- case a --------------------------------------------------------------------------------
+def _a_rhs(t, x, u, aa, bb, cc, ad, bd, cd, dd, kp, ki):
+    """The (a) loop's right-hand side: plant, PI integrator, Pade states (u = z_h)."""
+    n = aa.shape[0]
+    xp, xi, xd = x[:n], x[n], x[n + 1 :]
+    e = u[0] - cc @ xp  # 0.2 - h = z_h - h_abs
+    v = kp * e + xi
+    v_del = cd @ xd + dd * v
+    return np.concatenate((aa @ xp + bb * v_del, np.array([ki * e]), ad @ xd + bd * v))
+
+
+_a_rhs_compiled = numba.njit(_a_rhs)
+
+
+def _a_ground(t):
+    return BLOCKS.elevation_m(SPEED_M_S * np.asarray(t))
+
+
+A_CORNERS_S = tuple(
+    (5.0 + 15.0 * i + x) / SPEED_M_S for i in range(3) for x in (0.0, 1.0, 4.0, 5.0)
+)
+
+
+def case_a(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     plant = published()
-    plant_tf = published_plant()
-
-    def hhc_run():
-        return prepare(plant, ctrl, act, step=step).run(reference_m=ref)
-
-    hhc_s, res = _median_time(hhc_run, repeats)
-    t = np.arange(int(round(duration_s / DT_S)) + 1) * DT_S
-
-    def baseline():
-        num, den = control.pade(DELAY_S, 5)
-        loop = control.tf([KP, KI], [1.0, 0.0]) * control.tf(num, den) * plant_tf
-        return control.forced_response(control.feedback(loop, 1), t, ref(t)).outputs
-
-    base_s, base_h = _median_time(baseline, max(1, repeats // 4))
+    travel = Travel(SPEED_M_S, header_only=True)
+    grid = _grid(duration_s)
     _, h_ref = reference_response(
         plant.a,
         plant.b,
         plant.c,
         ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
         duration_s,
-        lambda s: float(ref(s)),
+        lambda t: 0.2,
+        lambda t: float(_a_ground(t)),
+        t_eval=grid,
+        corners_s=A_CORNERS_S,
     )
-    return {
-        "hhc_s": hhc_s,
-        "baseline_s": base_s,
-        "ratio": base_s / hhc_s,
-        "max_dev_m": float(np.max(np.abs(res.h_m - h_ref))),
-        "baseline_max_dev_m": float(np.max(np.abs(np.asarray(base_h).ravel() - h_ref))),
-        "diverged": res.diverged,
-    }
+    ctrl = ControllerConfig.pi(KP, KI)
+    act = ActuatorConfig(delay_s=DELAY_S)
+
+    def hhc(dt: float) -> np.ndarray:
+        step = StepConfig(duration_s=duration_s, dt_s=dt)
+        res = prepare(plant, ctrl, act, step=step).run(0.2, BLOCKS, travel)
+        return res.h_m[:: int(round(OUT_DT_S / dt))]
+
+    # the closed loop h_abs = T z_h (reference minus datum is 0), h = 0.2 + h_abs - z_h
+    plant_tf = control.tf(plant.to_control())
+    t_fine = np.arange(int(round(duration_s / 1e-3)) + 1) * 1e-3
+    z_fine = _a_ground(t_fine)
+    every = int(round(OUT_DT_S / 1e-3))
+
+    def forced(order: int) -> np.ndarray:
+        pade = control.tf(*control.pade(DELAY_S, order))
+        loop = control.tf([KP, KI], [1.0, 0.0]) * pade * plant_tf
+        t_cl = control.feedback(loop, 1)
+        y = control.forced_response(t_cl, t_fine, z_fine).outputs
+        return (0.2 + np.asarray(y).ravel() - z_fine)[::every]
+
+    a, b, c = plant.a, plant.b[:, 0], plant.c[0]
+    n = a.shape[0]
+
+    def iosys(order: int, compiled: bool):
+        ad, bd, cd, dd = _pade_ss(order)
+        nd = ad.shape[0]
+
+        fn = _a_rhs_compiled if compiled else _a_rhs
+        args = (a, b, c, ad, bd, cd, dd, KP, KI)
+        sys_ = control.nlsys(
+            lambda t, x, u, params: fn(t, x, u, *args),
+            lambda t, x, u, params: np.array([c @ x[:n]]),
+            states=n + 1 + nd,
+            inputs=1,
+            outputs=1,
+        )
+        return sys_
+
+    def iorun(order: int, compiled: bool) -> np.ndarray:
+        sys_ = iosys(order, compiled)
+        z = _a_ground(grid)
+        resp = control.input_output_response(
+            sys_, grid, z, t_eval=grid, solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}
+        )
+        return 0.2 + np.asarray(resp.outputs).ravel() - z
+
+    def steps(rtol: float) -> np.ndarray:
+        return reference_response(
+            plant.a,
+            plant.b,
+            plant.c,
+            ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
+            duration_s,
+            lambda t: 0.2,
+            lambda t: float(_a_ground(t)),
+            t_eval=grid,
+            corners_s=A_CORNERS_S,
+            rtol=rtol,
+            atol=rtol * 1e-3,
+        )[1]
+
+    iosys(2, True)  # compile the numba right-hand side once
+    return _case(
+        repeats,
+        tols,
+        h_ref,
+        hhc,
+        {
+            "forced_response_pade": (range(1, 13), forced),
+            "input_output_response_python_rhs": (range(1, 13), lambda o: iorun(o, False)),
+            "input_output_response_compiled_rhs": (range(1, 13), lambda o: iorun(o, True)),
+            "solve_ivp_method_of_steps": ((1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9), steps),
+        },
+    )
 
 
-# --- case b ---------------------------------------------------------------------------------
-B_ACT = ActuatorConfig(
-    delay_s=DELAY_S, valve=True, current_limit_a=1.5, velocity_limit_m_s=0.04, dead_band_a=0.02
-)
-B_DEAD_ZONE_M = 0.01
-B_STEP_M = 0.2  # on top of the set point (machine default 0.2 m)
-MACHINE = MachineParams()
+def _case(repeats, tols, h_ref, hhc, baselines: dict) -> dict:
+    """Per accuracy: hhc's largest step that reaches it (timed as the median of
+    ``repeats``), each baseline's cheapest setting, the ratios."""
+    out = {}
+    for tol in tols:
+        found = _search(DT_CANDIDATES_S, hhc, tol, h_ref)
+        hhc_s, h = _median_time(lambda f=found: hhc(f["setting"]), repeats)
+        rows = []
+        for name, (settings, run) in baselines.items():
+            r = _search(settings, run, tol, h_ref)
+            rows.append(
+                {
+                    "name": name,
+                    "setting": r["setting"],
+                    "time_s": r["time_s"],
+                    "max_dev_m": r["max_dev_m"],
+                    "reached": bool(r["reached"]),
+                }
+            )
+        reached = [r["time_s"] for r in rows if r["reached"]]
+        io_py = [r for r in rows if r["name"] == "input_output_response_python_rhs"]
+        out[f"{tol:g}"] = {
+            "tol_m": tol,
+            "hhc_s": hhc_s,
+            "hhc_dt_s": found["setting"],
+            "hhc_max_dev_m": _dev(h, h_ref),
+            "hhc_reached": bool(found["reached"]),
+            "baselines": rows,
+            "ratio_fastest": min(reached) / hhc_s if reached else None,
+            "ratio_iosys_python": io_py[0]["time_s"] / hhc_s if io_py else None,
+        }
+    first = out[f"{tols[0]:g}"]
+    return {**first, "by_tol": out}
 
 
-def _b_ref_fn(set_point_m: float):
-    return lambda t: set_point_m + np.where(np.asarray(t) >= STEP_AT_S, B_STEP_M, 0.0)
+# --- case b --------------------------------------------------------------------------------
+def _b_ref(set_point_m: float):
+    return lambda t: set_point_m + 0.2 * np.clip(np.asarray(t) - 1.0, 0.0, 1.0)
 
 
-def _b_reference(
-    set_point_m: float, duration_s: float = DURATION_S, reference=None, ground=None, tires=None
-):
-    """Exact-delay method-of-steps reference of the (b) loop (solve_ivp, rtol 1e-10)."""
-    loop = ReferenceLoop(
+B_CORNERS_S = (1.0, 2.0)
+
+
+def _b_loop(period_s: float = 0.0) -> ReferenceLoop:
+    return ReferenceLoop(
         kp=KP,
         ki=KI,
-        dead_zone_m=B_DEAD_ZONE_M,
         delay_s=DELAY_S,
-        period_s=DT_S,
+        period_s=period_s,
         k_hydr=B_ACT.k_hydr_m_s_A,
         current_limit_a=B_ACT.current_limit_a,
         velocity_limit_m_s=B_ACT.velocity_limit_m_s,
@@ -145,20 +291,13 @@ def _b_reference(
         valve_omega_rad_s=B_ACT.valve_omega_rad_s,
         valve_damping=B_ACT.valve_damping,
     )
-    ref = _b_ref_fn(set_point_m)
-    reference = reference or (lambda s: float(ref(s)))
-    return reference_response_nonlinear(
-        MACHINE, loop, duration_s, reference, ground_m=ground, tire_ground_m=tires
-    )[1]
 
 
-def _b_iosys(x0_plant: np.ndarray):
-    """The (b) loop as one python-control ``NonlinearIOSystem``: continuous PI with dead zone,
-    current limit, dead band and velocity limit, Pade(5) delay, Eq. (22) valve, and the
-    multibody model (Eqs. 1-16) called through its compiled array kernel."""
+def _b_iosys(x0_plant: np.ndarray, order: int, rhs_kernel):
+    """The (b) loop as one python-control ``NonlinearIOSystem``: continuous PI, current
+    limit, dead band, velocity limit, Pade delay, Eq. (22) valve, multibody model."""
     packed = mb.pack_params(MACHINE)
-    dsys = control.ss(control.tf(*control.pade(DELAY_S, 5)))
-    ad, bd, cd, dd = dsys.A, dsys.B[:, 0], dsys.C[0], float(dsys.D[0, 0])
+    ad, bd, cd, dd = _pade_ss(order)
     nd = ad.shape[0]
     w, zeta = B_ACT.valve_omega_rad_s, B_ACT.valve_damping
     kh, ilim, db, vlim = (
@@ -168,129 +307,157 @@ def _b_iosys(x0_plant: np.ndarray):
         B_ACT.velocity_limit_m_s,
     )
     u_plant = np.zeros(7)
-    rhs, tip = mb.velocity_rhs_kernel, mb.tip_height_scalar
-    ip = 3 + nd  # first plant state
-
+    tip = mb.tip_height_scalar
+    ip = 3 + nd
     nan = np.full(x0_plant.size + ip, np.nan)
 
     def updfcn(t, x, u, params):
         try:
-            return _updfcn(t, x, u)
-        except ZeroDivisionError:
-            # a rejected trial step of the adaptive solver left the linkage's geometry
-            # (Eq. 1 has no solution there); NaN makes solve_ivp shrink the step
-            return nan
-
-    def _updfcn(t, x, u):
-        xi, xd, q, qd, xp = x[0], x[1 : 1 + nd], x[1 + nd], x[2 + nd], x[ip:]
-        e = u[0] - tip(xp[0], xp[1], xp[2], packed)
-        in_zone = abs(e) <= B_DEAD_ZONE_M
-        uc = (0.0 if in_zone else KP * e) + xi
-        cur = max(-ilim, min(ilim, uc / kh))
-        flow = 0.0 if abs(cur) <= db else cur - math.copysign(db, cur)
-        v = max(-vlim, min(vlim, kh * flow))
-        saturated = abs(uc / kh) > ilim or abs(kh * cur) > vlim
-        dxi = 0.0 if in_zone or (saturated and e * uc > 0) else KI * e
-        v_delayed = cd @ xd + dd * v
-        u_plant[0] = q
-        return np.concatenate(
-            (
-                [dxi],
-                ad @ xd + bd * v,
-                [qd, w * w * (v_delayed - q) - 2 * zeta * w * qd],
-                rhs(xp, u_plant, packed),
+            xi, xd, q, qd, xp = x[0], x[1 : 1 + nd], x[1 + nd], x[2 + nd], x[ip:]
+            e = u[0] - tip(xp[0], xp[1], xp[2], packed)
+            uc = KP * e + xi
+            cur = max(-ilim, min(ilim, uc / kh))
+            flow = 0.0 if abs(cur) <= db else cur - math.copysign(db, cur)
+            v = max(-vlim, min(vlim, kh * flow))
+            saturated = abs(uc / kh) > ilim or abs(kh * cur) > vlim
+            dxi = 0.0 if (saturated and e * uc > 0) else KI * e
+            v_delayed = cd @ xd + dd * v
+            u_plant[0] = q
+            return np.concatenate(
+                (
+                    [dxi],
+                    ad @ xd + bd * v,
+                    [qd, w * w * (v_delayed - q) - 2 * zeta * w * qd],
+                    rhs_kernel(xp, u_plant, packed),
+                )
             )
-        )
+        except ZeroDivisionError:
+            return nan  # a rejected trial step left the linkage's geometry
 
     def outfcn(t, x, u, params):
         return np.array([tip(x[ip], x[ip + 1], x[ip + 2], packed)])
 
     x0 = np.concatenate([np.zeros(1 + nd + 2), x0_plant])
-    return control.nlsys(
-        updfcn, outfcn, states=x0.size, inputs=["r"], outputs=["h"], name="b_loop"
-    ), x0
+    sys_ = control.nlsys(updfcn, outfcn, states=x0.size, inputs=["r"], outputs=["h"])
+    return sys_, x0
 
 
-def case_b(
-    repeats: int, run_baseline: bool, check_reference: bool = True, duration_s: float = DURATION_S
-) -> dict:
+def case_b(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     plant = NonlinearPlant(MACHINE)
-    ref = _b_ref_fn(plant.set_point_m)
-    step = StepConfig(duration_s=duration_s, dt_s=DT_S)
-    ctrl = ControllerConfig.pi(KP, KI, dead_zone_m=B_DEAD_ZONE_M)
-    hhc_s, res = _median_time(
-        lambda: prepare(plant, ctrl, B_ACT, step=step).run(reference_m=ref), repeats
+    ref = _b_ref(plant.set_point_m)
+    grid = _grid(duration_s)
+    _, h_ref = reference_response_nonlinear(
+        MACHINE,
+        _b_loop(),
+        duration_s,
+        lambda s: float(ref(s)),
+        t_eval=grid,
+        corners_s=B_CORNERS_S,
     )
-    out = {"hhc_s": hhc_s, "diverged": res.diverged}
-    h_ref = _b_reference(plant.set_point_m, duration_s) if check_reference else None
-    if h_ref is not None:
-        out["max_dev_m"] = float(np.max(np.abs(res.h_m - h_ref)))
-    if run_baseline:
-        t = res.t_s
-        sys_b, x0 = _b_iosys(plant.equilibrium.state)
-        t0 = time.perf_counter()
-        resp = control.input_output_response(sys_b, t, ref(t), X0=x0, t_eval=t)
-        base_s = time.perf_counter() - t0
-        out.update(baseline_s=base_s, ratio=base_s / hhc_s)
-        if h_ref is not None:
-            out["baseline_max_dev_m"] = float(
-                np.max(np.abs(np.asarray(resp.outputs).ravel() - h_ref))
-            )
-    return out
+    ctrl = ControllerConfig.pi(KP, KI)
+
+    def hhc(dt: float) -> np.ndarray:
+        step = StepConfig(duration_s=duration_s, dt_s=dt)
+        res = prepare(plant, ctrl, B_ACT, step=step).run(reference_m=ref)
+        return res.h_m[:: int(round(OUT_DT_S / dt))] if not res.diverged else [math.inf]
+
+    x0 = plant.equilibrium.state
+
+    def iorun(order: int, compiled: bool) -> np.ndarray:
+        kern = mb.velocity_rhs_kernel if compiled else mb.velocity_rhs_kernel.py_func
+        sys_, z0 = _b_iosys(x0, order, kern)
+        resp = control.input_output_response(
+            sys_, grid, ref(grid), X0=z0, t_eval=grid, solve_ivp_kwargs={"rtol": 1e-9}
+        )
+        return np.asarray(resp.outputs).ravel() - 0.0
+
+    def steps(rtol: float) -> np.ndarray:
+        return reference_response_nonlinear(
+            MACHINE,
+            _b_loop(),
+            duration_s,
+            lambda s: float(ref(s)),
+            t_eval=grid,
+            corners_s=B_CORNERS_S,
+            rtol=rtol,
+            atol=rtol * 1e-2,
+        )[1]
+
+    return _case(
+        repeats,
+        tols,
+        h_ref,
+        hhc,
+        {
+            "input_output_response_python_rhs": (range(2, 11, 2), lambda o: iorun(o, False)),
+            "input_output_response_compiled_rhs": (range(2, 11, 2), lambda o: iorun(o, True)),
+            "solve_ivp_method_of_steps": ((1e-4, 1e-5, 1e-6, 1e-7, 1e-8), steps),
+        },
+    )
 
 
-# --- case c ---------------------------------------------------------------------------------
-def case_c(n_runs: int, check_reference: bool, duration_s: float = DURATION_S) -> dict:
-    speed = 2.0
-    travel = Travel.from_machine(MACHINE, speed)  # tires on the terrain too: it drives the body
-    length = speed * duration_s + 10.0
+# --- case c --------------------------------------------------------------------------------
+def case_c(n_runs: int, duration_s: float, dt_s: float) -> dict:
+    travel = Travel.from_machine(MACHINE, SPEED_M_S)
+    length = SPEED_M_S * duration_s + 10.0
     t0 = time.perf_counter()
     terrains = [iso8608_profile("C", length, seed=i) for i in range(n_runs)]
     terrain_s = time.perf_counter() - t0
     plant = NonlinearPlant(MACHINE)
     loop = prepare(
         plant,
-        ControllerConfig.pi(KP, KI, dead_zone_m=B_DEAD_ZONE_M),
+        ControllerConfig.pi(KP, KI),
         B_ACT,
-        step=StepConfig(duration_s=duration_s, dt_s=DT_S),
+        step=StepConfig(duration_s=duration_s, dt_s=dt_s),
     )
     loop.run_batch(terrains[:2], travel)  # warm-up / compile
     t0 = time.perf_counter()
     batch = loop.run_batch(terrains, travel)
     batch_s = time.perf_counter() - t0
-    out = {
+    single = loop.run(None, terrains[0], travel)
+    return {
         "runs_per_s": n_runs / batch_s,
         "n_runs": n_runs,
+        "dt_s": dt_s,
         "batch_s": batch_s,
         "terrain_generation_s": terrain_s,
         "diverged_runs": int(batch.diverged.sum()),
         "median_rms_error_m": float(np.median(batch.metrics[:, 0])),
-    }
-    if check_reference:
-        single = loop.run(None, terrains[0], travel)
-        g = single
-        h_ref = _b_reference(
-            plant.set_point_m,
-            duration_s,
-            reference=lambda s: plant.set_point_m,
-            ground=lambda s: float(terrains[0].elevation_m(travel.positions_m(s)[0])),
-            tires=(np.asarray(g.ground_front_m), np.asarray(g.ground_rear_m)),
-        )
-        out["max_dev_m"] = float(np.max(np.abs(single.h_m - h_ref)))
-        out["run0_matches_batch"] = bool(
+        "run0_matches_batch": bool(
             np.allclose(batch.metrics[0], list(single.metrics.__dict__.values()))
-        )
-    return out
+        ),
+    }
+
+
+def startup() -> dict:
+    """Wall time of ``hhc --help`` and of ``hhc limits --json`` (second run: warm cache)."""
+    exe = [sys.executable, "-c", "import sys; from hhc.cli import main; sys.exit(main())"]
+
+    def run(args: list[str]) -> float:
+        t0 = time.perf_counter()
+        subprocess.run(exe + args, capture_output=True, check=True)
+        return time.perf_counter() - t0
+
+    run(["--help"])
+    help_s = min(run(["--help"]) for _ in range(3))
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as out:
+        run(["limits", "--json", "--out", out])
+        limits_s = run(["limits", "--json", "--out", out])
+    return {"help_s": help_s, "limits_json_s": limits_s}
 
 
 def machine() -> dict:
     """Facts of the machine the numbers were measured on."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
     return {
         "numba_threads": numba_threads(),
         "cpu_count": os.cpu_count(),
         "usable_cpus": len(os.sched_getaffinity(0))
         if hasattr(os, "sched_getaffinity")
         else os.cpu_count(),
+        "load_average_1_5_15": list(load) if load else None,
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
         "python": platform.python_version(),
@@ -302,23 +469,22 @@ def machine() -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="100 batch runs, no (b) baseline")
-    parser.add_argument("--repeats", type=int, default=21)
+    parser.add_argument("--quick", action="store_true", help="10 s runs, 100 batch runs")
+    parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args(argv)
+    duration = 10.0 if args.quick else 60.0
+    tols = TOLS_M[:1] if args.quick else TOLS_M
+    a = case_a(args.repeats, duration, tols)
+    b = case_b(args.repeats, duration, tols)
     result = {
-        "a": case_a(args.repeats),
-        "b": case_b(args.repeats, run_baseline=not args.quick, check_reference=not args.quick),
-        "c": case_c(100 if args.quick else 1000, check_reference=not args.quick),
-        "settings": {
-            "duration_s": DURATION_S,
-            "dt_s": DT_S,
-            "delay_s": DELAY_S,
-            "kp": KP,
-            "ki": KI,
-        },
+        "a": a,
+        "b": b,
+        "c": case_c(100 if args.quick else 1000, duration, b["hhc_dt_s"]),
+        "startup": startup(),
+        "settings": {"duration_s": duration, "delay_s": DELAY_S, "kp": KP, "ki": KI},
         "machine": machine(),
     }
-    json.dump(result, sys.stdout, indent=2)
+    json.dump(result, sys.stdout, indent=1)
     print()
     return 0
 

@@ -82,7 +82,7 @@ def test_simulate_writes_csv_per_case(tmp_path):
         (["--set", "travel.speed_m_s=-2"], "travel.speed_m_s"),
         (["--set", "duration_s=nan"], "duration_s"),
         (["--set", "terrain.height_m=inf"], "terrain.height_m"),
-        (["--set", "controller.period_s=0.0015"], "period_s"),
+        (["--set", "controller.period_s=-0.01"], "period_s"),
         (["--set", "noequals"], "KEY=VALUE"),
     ],
 )

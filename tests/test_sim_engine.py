@@ -367,7 +367,8 @@ def test_to_control_accepts_labels_with_dots():
 
 
 def test_benchmark_script_runs_a_tiny_version():
-    """benchmarks/bench_simulate.py is a script; its cases run on 0.5 s and agree with their references."""
+    """benchmarks/bench_simulate.py is a script; its cases run on 2 s and report the keys
+    issue 11 asks for, hhc reaching 1e-4 m against the continuous reference."""
     import importlib.util
     from pathlib import Path
 
@@ -375,11 +376,21 @@ def test_benchmark_script_runs_a_tiny_version():
     spec = importlib.util.spec_from_file_location("bench_simulate", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    a = bench.case_a(1, duration_s=2.0)
-    b = bench.case_b(1, run_baseline=True, check_reference=True, duration_s=2.0)
-    c = bench.case_c(2, check_reference=True, duration_s=0.5)
+    a = bench.case_a(1, 2.0, (1e-4,))
+    b = bench.case_b(1, 2.0, (1e-4,))
+    c = bench.case_c(2, 0.5, 0.01)
     for case in (a, b):
-        assert {"hhc_s", "baseline_s", "ratio", "max_dev_m"} <= set(case) and not case["diverged"]
-        assert case["max_dev_m"] < TOL_M
-    assert c["runs_per_s"] > 0 and c["max_dev_m"] < TOL_M and c["run0_matches_batch"]
+        assert {
+            "hhc_s",
+            "hhc_max_dev_m",
+            "baselines",
+            "ratio_fastest",
+            "ratio_iosys_python",
+        } <= set(case)
+        assert case["hhc_reached"] and case["hhc_max_dev_m"] <= 1e-4
+        for row in case["baselines"]:
+            assert {"name", "time_s", "max_dev_m", "reached"} <= set(row)
+        assert "input_output_response_python_rhs" in {r["name"] for r in case["baselines"]}
+    assert "forced_response_pade" in {r["name"] for r in a["baselines"]}
+    assert c["runs_per_s"] > 0 and c["run0_matches_batch"] and c["diverged_runs"] == 0
     assert bench.machine()["numba_threads"] >= 1

@@ -328,7 +328,7 @@ def _slope(arr, k, f, dt, left):
     return (arr[k + 1] - arr[k]) / dt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _plant_rhs(P, R, k, f, x, u_p, dx):
     """dx/dt of the plant at t_k + f dt with the actual (delayed) command ``u_p``."""
     dt = R.dt
@@ -370,7 +370,7 @@ def _plant_rhs(P, R, k, f, x, u_p, dx):
         dx[i] = s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _height(P, R, k, f, x):
     """Header tip height above the ground under it at t_k + f dt, m; and h_abs (tip height
     in the level frame, for the divergence check: deviation for linear plants)."""
@@ -384,7 +384,7 @@ def _height(P, R, k, f, x):
     return R.h0 + h_abs - zh, h_abs
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _height_rate(P, R, k, f, x, u_p, left):
     """d/dt of the height above ground at t_k + f dt with the actual command ``u_p``
     (the tip's absolute vertical velocity minus the ground's; left or right slopes)."""
@@ -393,7 +393,7 @@ def _height_rate(P, R, k, f, x, u_p, left):
     return _tip_rate(P, R, k, f, x, u_p) - zhd
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _tip_rate(P, R, k, f, x, u_p):
     """The header tip's absolute vertical velocity, m/s (what an IMU on the header reads)."""
     if P.kind == PLANT_NONLINEAR_RK4:
@@ -408,7 +408,7 @@ def _tip_rate(P, R, k, f, x, u_p):
     return s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _ctrl_cont(C, A, R, k, f, h, meas, xi, xf):
     """The continuous P/PI/PID at t_k + f dt: returns (v_cmd, current, u, active, dxi, dxf,
     e, in_zone): the command after the valve chain, the current, the raw output, whether the
@@ -442,7 +442,7 @@ def _ctrl_cont(C, A, R, k, f, h, meas, xi, xf):
     return v_cmd, current, u, active, dxi, dxf, e, in_zone
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_p, left):
     """(v, dv/dt, current) of the continuous controller at t_k + f dt on one side."""
     x = y[:n]
@@ -461,7 +461,7 @@ def _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_p, left):
     return v, du, current
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _hist(tau, left, eps, ht, hva, hvb, hda, hdb, ptr):
     """The recorded command at time ``tau`` (left or right limit at a node): cubic Hermite
     between nodes. ``ptr`` = [count, q, pending]: q the node starting the interval read
@@ -539,7 +539,7 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _controller_sample(C, A, xc, xcn, err, meas, w_meas, ff_k, first, integral, d_term, meas_prev):
     """One sample of the sampled controller: the lti controller (with its anti-windup
     feedback of the applied command, if any) or the P/PI/PID of :func:`_command`.
@@ -576,7 +576,7 @@ def _controller_sample(C, A, xc, xcn, err, meas, w_meas, ff_k, first, integral, 
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     """dy/dt of the loop state y = (plant x, integrator, derivative filter) at t_k + f dt.
 
