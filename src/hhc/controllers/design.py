@@ -29,8 +29,10 @@ from hhc.analysis.frequency import bandwidth_hz, peak_sensitivity
 from hhc.analysis.margins import margins
 from hhc.analysis.stability import stability
 from hhc.analysis.tuning import tune_pid
+from hhc.controllers.forward_sensor import ForwardSensor
 from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
+from hhc.controllers.mpc import MpcSettings
 from hhc.controllers.pid import PI_EQ30, PID
 from hhc.controllers.registry import design_entry, design_names
 from hhc.controllers.smith import smith_predictor, tune_smith
@@ -61,7 +63,9 @@ class Design:
     description: str
     pid: PID | None = None
     statespace: control.StateSpace | None = None
-    preview: TerrainSensor | TerrainMap | None = None
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None
+    #: The preview MPC's settings (``mpc-preview``), else None: the look-ahead feedforward.
+    mpc: MpcSettings | None = None
     inverse: InverseKind = "full"
     filter_s: float = 0.1
     #: The feedforward's delay uncertainty, s: the preview target is hedged over the delay
@@ -275,24 +279,58 @@ def lookahead_design(
     delay_s: float,
     *,
     name: str,
-    preview: TerrainSensor | TerrainMap | None = None,
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
     **_: Any,
 ) -> Design:
     """PI of Eq. (30) plus feedforward from the preview source (default: its defaults)."""
+    source = _preview_source(name, preview)
+    return Design(
+        name, f"PI of Eq. (30) + feedforward from a {_what(source)}", pid=PI_EQ30, preview=source
+    )
+
+
+def mpc_design(
+    plant: control.TransferFunction,
+    delay_s: float,
+    *,
+    name: str,
+    preview: TerrainSensor | ForwardSensor | None = None,
+    **settings: Any,
+) -> Design:
+    """PI of Eq. (30) plus the preview MPC of :mod:`hhc.controllers.mpc` (settings: the
+    registry's, see :class:`~hhc.controllers.mpc.MpcSettings`)."""
+    source = _preview_source(name, preview)
+    mpc = MpcSettings(**{k: settings[k] for k in MpcSettings.__dataclass_fields__})
+    kind = "preview MPC (OSQP)" if mpc.constrained else "LQ preview (unconstrained)"
+    return Design(
+        name,
+        f"PI of Eq. (30) + {kind} from a {_what(source)}, {mpc.preview_s:g} s beyond the delay",
+        pid=PI_EQ30,
+        preview=source,
+        mpc=mpc,
+    )
+
+
+def _preview_source(
+    name: str, preview: TerrainSensor | TerrainMap | ForwardSensor | None
+) -> TerrainSensor | TerrainMap | ForwardSensor:
     kind = design_entry(name).preview
     source = (
         preview if preview is not None else (TerrainSensor() if kind == "sensor" else TerrainMap())
     )
-    if kind == "sensor" and not isinstance(source, TerrainSensor):
-        raise ValueError(f"{name} needs a TerrainSensor preview")
+    if kind == "sensor" and not isinstance(source, (TerrainSensor, ForwardSensor)):
+        raise ValueError(f"{name} needs a forward sensor preview (TerrainSensor or ForwardSensor)")
     if kind == "map" and not isinstance(source, TerrainMap):
         raise ValueError(f"{name} needs a TerrainMap preview")
-    what = (
-        f"sensor {source.lead_m:g} m ahead"
-        if isinstance(source, TerrainSensor)
-        else f"map {source.resolution_m:g} m grid"
-    )
-    return Design(name, f"PI of Eq. (30) + feedforward from a {what}", pid=PI_EQ30, preview=source)
+    return source
+
+
+def _what(source: TerrainSensor | TerrainMap | ForwardSensor) -> str:
+    if isinstance(source, TerrainMap):
+        return f"map {source.resolution_m:g} m grid"
+    if isinstance(source, ForwardSensor):
+        return f"{source.kind} {source.lead_m:g} m ahead"
+    return f"sensor {source.lead_m:g} m ahead"
 
 
 def _delay(delay_s: float) -> DelayedTF:
@@ -304,7 +342,7 @@ def design_controller(
     plant: control.TransferFunction,
     delay_s: float,
     period_s: float | None = None,
-    preview: TerrainSensor | TerrainMap | None = None,
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
     ms_max: float | None = None,
     **settings: Any,
 ) -> Design:
@@ -321,8 +359,8 @@ def design_controller(
     period_s, ms_max, **settings
         Override the design's registry defaults (``period_s`` of the sampled designs,
         ``ms_max`` of the tuned ones, ...); None keeps the default.
-    preview : TerrainSensor or TerrainMap, optional
-        The preview source of a ``lookahead-*`` design.
+    preview : TerrainSensor, TerrainMap or ForwardSensor, optional
+        The preview source of a ``lookahead-*`` or ``mpc-preview`` design.
 
     Examples
     --------

@@ -108,6 +108,26 @@ DESIGNS: dict[str, DesignEntry] = {
             f"{_D}:lookahead_design",
             preview="map",
         ),
+        DesignEntry(
+            "mpc-preview",
+            "PI of Eq. (30) plus a preview MPC from a forward terrain sensor: the delay plus "
+            "{preview_s:g} s in {step_s:g} s steps, within the cylinder's velocity limit "
+            "(x {velocity_share:g}) and stroke, OSQP warm-started every {period_s:g} s "
+            "(constrained = false: the LQ-preview variant)",
+            f"{_D}:mpc_design",
+            # chosen (hhc.controllers.mpc.MpcSettings says why)
+            MappingProxyType(
+                {
+                    "period_s": 0.01,
+                    "step_s": 0.05,
+                    "preview_s": 1.0,
+                    "rate_weight_s2": 1e-2,
+                    "velocity_share": 0.97,
+                    "constrained": True,
+                }
+            ),
+            preview="sensor",
+        ),
     )
 }
 

@@ -24,8 +24,11 @@ import control
 
 from hhc import terrain as tr
 from hhc.controllers.design import Design, LoopFigures, design_controller
+from hhc.controllers.forward_sensor import Dropouts, ForwardSensor
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.pid import PID
+from hhc.controllers.registry import design_entry
+from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
@@ -35,6 +38,7 @@ from hhc.params.machine import MachineParams
 from hhc.scenarios.schema import ControllerSpec, PreviewSpec, Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import LinearPlant, NonlinearPlant, for_simulation
+from hhc.terrain.crop import CropLayer
 
 __all__ = [
     "Case",
@@ -53,6 +57,8 @@ SENSOR_PREVIEW_SEED_OFFSET = 1000
 MAP_PREVIEW_SEED_OFFSET = 2000
 SELF_MEASURED_SEED_OFFSET = 3000
 COMMISSIONING_SEED_OFFSET = 4000
+#: Seed offset of the forward sensor's dropouts (lidar / ultrasonic).
+DROPOUT_SEED_OFFSET = 5000
 
 #: Filter time constant of the body-motion part of the feedforward with the self-measured
 #: tire ground, s: less than the preview's 0.1 s, which takes 43 % off the cancellation at
@@ -266,8 +272,33 @@ def _terrain(spec: Any) -> tr.Terrain | None:
     raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
 
 
-def _preview(name: str, p: PreviewSpec, seed: int) -> TerrainSensor | TerrainMap | None:
-    if name == "lookahead-sensor":
+def _crop(spec: Scenario) -> CropLayer | None:
+    """The scenario's crop layer, long enough for the run ahead of the sensor (None: bare)."""
+    c = spec.crop
+    if c is None:
+        return None
+    length = spec.travel.start_m + spec.travel.speed_m_s * spec.duration_s + 50.0
+    return CropLayer(**c.model_dump(), length_m=max(length, 10.0))
+
+
+def _preview(
+    name: str, p: PreviewSpec, spec: Scenario
+) -> TerrainSensor | TerrainMap | ForwardSensor | None:
+    seed = spec.sensor.seed
+    forward = design_entry(name).preview == "sensor"
+    if forward and p.forward_sensor != "simple":
+        return ForwardSensor(
+            p.forward_sensor,
+            p.lead_m,
+            crop=_crop(spec),
+            sample_rate_hz=p.forward_rate_hz,
+            returns_per_sweep=1 if p.forward_sensor == "ultrasonic" else p.returns_per_sweep,
+            noise_std_m=p.range_noise_std_m,
+            window_m=p.ground_window_m,
+            dropouts=Dropouts(p.dropout_share, p.dropout_max_gap_s, seed + DROPOUT_SEED_OFFSET),
+            seed=seed + SENSOR_PREVIEW_SEED_OFFSET,
+        )
+    if forward:
         return TerrainSensor(
             p.lead_m,
             p.sample_rate_hz,
@@ -327,7 +358,7 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
             c.design,
             basis.tf,
             basis.delay_s,
-            preview=_preview(c.design, c.preview, spec.sensor.seed),
+            preview=_preview(c.design, c.preview, spec),
             **settings,
         )
     except (ValueError, RuntimeError) as err:
@@ -338,12 +369,24 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
     tire_ground = None
     if p.tire_ground == "self-measured":
         s = spec.sensor
+        vib = spec.vibration
         tire_ground = SelfMeasuredGround(
             s.noise_std_m,
             s.period_s or spec.dt_s,
             p.accel_noise_m_s2_rt_hz,
             p.ground_crossover_hz,
             s.seed + SELF_MEASURED_SEED_OFFSET,
+            vibration=None
+            if vib is None
+            else HeaderVibration(
+                vib.knife_frequency_hz,
+                vib.knife_accel_m_s2,
+                vib.second_harmonic,
+                vib.wander_share,
+                vib.broadband_rms_m_s2,
+                seed=vib.seed,
+            ),
+            notch_hz=p.accel_notch_hz,
         )
     return dataclasses.replace(
         design,

@@ -27,10 +27,12 @@ from pydantic import (
 from hhc.controllers.design import Design
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.registry import design_entry
+from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.plants import PLANT_KINDS
 from hhc.scenarios.keys import apply_overrides, parse_override, validation_message
 from hhc.sim.config import ControllerConfig
+from hhc.terrain.crop import CropLayer
 
 __all__ = [
     "Scenario",
@@ -137,6 +139,23 @@ class PreviewSpec(_Spec):
     ground_crossover_hz: PositiveFloat = _default(SelfMeasuredGround, "crossover_hz")
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
+    #: the forward sensor (hhc.controllers.forward_sensor): "simple" (bare ground, stubble
+    #: outliers, running median: the keys above), "lidar" or "ultrasonic" (returns on the
+    #: crop of [crop], ground extracted in distance with a confidence)
+    forward_sensor: Literal["simple", "lidar", "ultrasonic"] = "simple"
+    #: lidar sweeps / ultrasonic readings per second, Hz; None: the kind's default (25 / 20)
+    forward_rate_hz: PositiveFloat | None = None
+    #: lidar returns per sweep; None: 60 (ultrasonic: always 1)
+    returns_per_sweep: int | None = Field(None, ge=1)
+    #: range noise of the lidar / ultrasonic, m; None: the kind's default (0.02 / 0.01)
+    range_noise_std_m: NonNegFloat | None = None
+    #: travel window of the ground extraction, m; None: the kind's default (1.0 / 2.0)
+    ground_window_m: PositiveFloat | None = None
+    #: share of the time the forward sensor gives no readings, in gaps of up to dropout_max_gap_s
+    dropout_share: float = Field(0.0, ge=0, lt=1)
+    dropout_max_gap_s: PositiveFloat = 1.0
+    #: notch the header accelerometer at this knife frequency before integrating it, Hz
+    accel_notch_hz: PositiveFloat | None = None
 
 
 def _known_design(name: str) -> str:
@@ -148,12 +167,25 @@ def _known_design(name: str) -> str:
 DesignName = Annotated[str, AfterValidator(_known_design)]
 
 
+class MpcSpec(_Spec):
+    """The preview MPC of ``mpc-preview`` (:class:`hhc.controllers.mpc.MpcSettings`); unset
+    keys take the registry's defaults (:mod:`hhc.controllers.registry`)."""
+
+    step_s: PositiveFloat | None = None
+    preview_s: PositiveFloat | None = None
+    rate_weight_s2: PositiveFloat | None = None
+    velocity_share: float | None = Field(None, gt=0, le=1)
+    #: false: the unconstrained LQ-preview variant of the same cost
+    constrained: bool | None = None
+
+
 class ControllerSpec(_Spec):
     """P (with dead zone), PI or PID by gains, or a named ``design`` (see
     :mod:`hhc.controllers.design`); the output is a cylinder velocity command (m/s)."""
 
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
+    mpc: MpcSpec = MpcSpec()
     kind: Literal["p", "pi", "pid"] = _default(ControllerConfig, "kind")
     kp_m_s_per_m: NonNegFloat = _default(ControllerConfig, "kp_m_s_per_m")
     ki_m_s_per_m_s: NonNegFloat = _default(ControllerConfig, "ki_m_s_per_m_s")
@@ -185,7 +217,7 @@ class ControllerSpec(_Spec):
         if self.design is None:
             return {}
         entry = design_entry(self.design)
-        given = {"period_s": self.period_s, "ms_max": self.ms_max}
+        given = {"period_s": self.period_s, "ms_max": self.ms_max, **self.mpc.model_dump()}
         return {k: given[k] if given.get(k) is not None else v for k, v in entry.defaults.items()}
 
 
@@ -301,6 +333,34 @@ class SineSweepSpec(_Spec):
     settle_min_s: NonNegFloat = 20.0
 
 
+class CropSpec(_Spec):
+    """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`, its defaults), seeded."""
+
+    mean_height_m: float = Field(_default(CropLayer, "mean_height_m"), ge=0, le=5)
+    height_std_m: NonNegFloat = _default(CropLayer, "height_std_m")
+    correlation_m: PositiveFloat = _default(CropLayer, "correlation_m")
+    ground_return_share: float = Field(_default(CropLayer, "ground_return_share"), ge=0, le=1)
+    density_gain: NonNegFloat = _default(CropLayer, "density_gain")
+    min_ground_return_share: float = Field(
+        _default(CropLayer, "min_ground_return_share"), ge=0, le=1
+    )
+    stubble_height_m: NonNegFloat = _default(CropLayer, "stubble_height_m")
+    stubble_share: float = Field(_default(CropLayer, "stubble_share"), ge=0, le=1)
+    seed: int = Field(0, ge=0)
+
+
+class VibrationSpec(_Spec):
+    """Vibration at the header accelerometer (:class:`hhc.controllers.vibration.HeaderVibration`,
+    its defaults)."""
+
+    knife_frequency_hz: PositiveFloat = _default(HeaderVibration, "knife_frequency_hz")
+    knife_accel_m_s2: NonNegFloat = _default(HeaderVibration, "knife_accel_m_s2")
+    second_harmonic: NonNegFloat = _default(HeaderVibration, "second_harmonic")
+    wander_share: NonNegFloat = _default(HeaderVibration, "wander_share")
+    broadband_rms_m_s2: NonNegFloat = _default(HeaderVibration, "broadband_rms_m_s2")
+    seed: int = Field(0, ge=0)
+
+
 class ScenarioCase(_Spec):
     """A named variant: ``set`` maps dotted keys to new values."""
 
@@ -339,6 +399,8 @@ class Scenario(_Spec):
     terrain: TerrainSpec = FlatTerrain()
     travel: TravelSpec = TravelSpec()
     sweep: SineSweepSpec | None = None
+    crop: CropSpec | None = None
+    vibration: VibrationSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(
