@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-import hhc.scenarios.case as case_module
+import hhc.scenarios.parts as case_module
 from hhc.scenarios import load_scenario
 from hhc.scenarios.case import scenario_case
 from hhc.studies.robustness import perturbed_cases

@@ -23,22 +23,23 @@ from typing import Any
 import control
 
 from hhc import terrain as tr
-from hhc.controllers.design import Design, LoopFigures, design_controller
-from hhc.controllers.forward_sensor import Dropouts, ForwardSensor
-from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.design import Design, LoopFigures
 from hhc.controllers.pid import PID
-from hhc.controllers.registry import design_entry
-from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.delayed import DelayedTF
 from hhc.models.hydraulics import velocity_command_path
 from hhc.models.plants import PlantModel, make_plant
 from hhc.params.io import machine_from_mapping
 from hhc.params.machine import MachineParams
-from hhc.scenarios.schema import ControllerSpec, PreviewSpec, Scenario
+from hhc.scenarios.parts import (
+    _design,
+    _design_config,
+    _gains_config,
+    _terrain,
+)
+from hhc.scenarios.schema import Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import LinearPlant, NonlinearPlant, for_simulation
-from hhc.terrain.crop import CropLayer
 
 __all__ = [
     "Case",
@@ -49,22 +50,6 @@ __all__ = [
 ]
 
 SimPlant = LinearPlant | NonlinearPlant
-
-#: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
-#: map's noise, of the self-measured ground's height-sensor and accelerometer noise and of
-#: the commissioning test's sensor noise.
-SENSOR_PREVIEW_SEED_OFFSET = 1000
-MAP_PREVIEW_SEED_OFFSET = 2000
-SELF_MEASURED_SEED_OFFSET = 3000
-COMMISSIONING_SEED_OFFSET = 4000
-#: Seed offset of the forward sensor's dropouts (lidar / ultrasonic).
-DROPOUT_SEED_OFFSET = 5000
-
-#: Filter time constant of the body-motion part of the feedforward with the self-measured
-#: tire ground, s: less than the preview's 0.1 s, which takes 43 % off the cancellation at
-#: the body's 1.37 Hz pitch mode; the quiet self-measured ground allows it (with the forward
-#: sensor's noisy reading of the tire ground it does not: there the preview's filter stays).
-SELF_MEASURED_BODY_FILTER_S = 0.07
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,175 +227,6 @@ class Case:
         from hhc.scenarios.time_run import commissioning
 
         return commissioning(self)
-
-
-def _terrain(spec: Any) -> tr.Terrain | None:
-    kind = spec.kind
-    fields = spec.model_dump(exclude={"kind"})
-    if kind == "flat":
-        return None
-    if kind == "blocks":
-        return tr.TrapezoidBlocks(**fields)
-    if kind == "step":
-        return tr.Step(**fields)
-    if kind == "ramp":
-        return tr.Ramp(**fields)
-    if kind == "sine":
-        return tr.Sine(**fields)
-    if kind == "swept-sine":
-        return tr.SweptSine(**fields)
-    if kind == "iso8608":
-        return tr.iso8608_profile(
-            fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"]
-        )
-    if kind == "csv":
-        return tr.read_terrain_csv(
-            fields["path"],
-            distance_unit=fields["distance_unit"],
-            elevation_unit=fields["elevation_unit"],
-        )
-    raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
-
-
-def _crop(spec: Scenario) -> CropLayer | None:
-    """The scenario's crop layer, long enough for the run ahead of the sensor (None: bare)."""
-    c = spec.crop
-    if c is None:
-        return None
-    length = spec.travel.start_m + spec.travel.speed_m_s * spec.duration_s + 50.0
-    return CropLayer(**c.model_dump(), length_m=max(length, 10.0))
-
-
-def _preview(
-    name: str, p: PreviewSpec, spec: Scenario
-) -> TerrainSensor | TerrainMap | ForwardSensor | None:
-    seed = spec.sensor.seed
-    forward = design_entry(name).preview == "sensor"
-    if forward and p.forward_sensor != "simple":
-        return ForwardSensor(
-            p.forward_sensor,
-            p.lead_m,
-            crop=_crop(spec),
-            sample_rate_hz=p.forward_rate_hz,
-            returns_per_sweep=1 if p.forward_sensor == "ultrasonic" else p.returns_per_sweep,
-            noise_std_m=p.range_noise_std_m,
-            window_m=p.ground_window_m,
-            dropouts=Dropouts(p.dropout_share, p.dropout_max_gap_s, seed + DROPOUT_SEED_OFFSET),
-            seed=seed + SENSOR_PREVIEW_SEED_OFFSET,
-        )
-    if forward:
-        return TerrainSensor(
-            p.lead_m,
-            p.sample_rate_hz,
-            p.noise_std_m,
-            p.outlier_rate,
-            p.outlier_height_m,
-            p.median_window if p.median_window % 2 else p.median_window + 1,
-            seed + SENSOR_PREVIEW_SEED_OFFSET,
-        )
-    if name == "lookahead-map":
-        return TerrainMap(
-            p.map_resolution_m,
-            p.map_noise_std_m,
-            p.map_bias_m,
-            p.gnss_error_std_m,
-            p.gnss_correlation_s,
-            p.latency_s,
-            seed + MAP_PREVIEW_SEED_OFFSET,
-        )
-    return None
-
-
-def _body_filter_s(p: PreviewSpec) -> float:
-    if p.body_filter_s is not None:
-        return p.body_filter_s
-    return SELF_MEASURED_BODY_FILTER_S if p.tire_ground == "self-measured" else p.filter_s
-
-
-def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
-    """The engine's controller for a design: a PI/PID, or a discrete state space."""
-    if design.pid is not None:
-        pid = design.pid
-        return ControllerConfig(
-            kind="pid" if pid.kd else "pi",
-            kp_m_s_per_m=pid.kp,
-            ki_m_s_per_m_s=pid.ki,
-            kd_m_s_per_m_per_s=pid.kd,
-            derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
-            anti_windup=c.anti_windup,
-            tracking_time_s=c.tracking_time_s,
-            period_s=c.period_s,
-        )
-    return ControllerConfig.from_statespace(design.statespace)
-
-
-def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
-    c = spec.controller
-    assert c.design is not None
-    settings = c.design_settings()
-    if c.ms_max is not None and "ms_max" not in settings:
-        raise InputError(
-            f"{source}: controller.ms_max = {c.ms_max!r}: design {c.design!r} is not tuned "
-            "for a peak sensitivity; expected no ms_max"
-        )
-    try:
-        design = design_controller(
-            c.design,
-            basis.tf,
-            basis.delay_s,
-            preview=_preview(c.design, c.preview, spec),
-            **settings,
-        )
-    except (ValueError, RuntimeError) as err:
-        raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
-    if design.preview is None:
-        return design
-    p = c.preview
-    tire_ground = None
-    if p.tire_ground == "self-measured":
-        s = spec.sensor
-        vib = spec.vibration
-        tire_ground = SelfMeasuredGround(
-            s.noise_std_m,
-            s.period_s or spec.dt_s,
-            p.accel_noise_m_s2_rt_hz,
-            p.ground_crossover_hz,
-            s.seed + SELF_MEASURED_SEED_OFFSET,
-            vibration=None
-            if vib is None
-            else HeaderVibration(
-                vib.knife_frequency_hz,
-                vib.knife_accel_m_s2,
-                vib.second_harmonic,
-                vib.wander_share,
-                vib.broadband_rms_m_s2,
-                seed=vib.seed,
-            ),
-            notch_hz=p.accel_notch_hz,
-        )
-    return dataclasses.replace(
-        design,
-        inverse=p.inverse,
-        filter_s=p.filter_s,
-        identify_delay=p.identify_delay,
-        identified_hedge_s=p.identified_hedge_s,
-        tire_ground=tire_ground,
-        body_filter_s=_body_filter_s(p),
-    )
-
-
-def _gains_config(c: ControllerSpec) -> ControllerConfig:
-    return ControllerConfig(
-        kind=c.kind,
-        kp_m_s_per_m=c.kp_m_s_per_m,
-        ki_m_s_per_m_s=c.ki_m_s_per_m_s,
-        kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s,
-        derivative_filter_s=c.derivative_filter_s,
-        dead_zone_m=c.dead_zone_m,
-        anti_windup=c.anti_windup,
-        tracking_time_s=c.tracking_time_s,
-        period_s=c.period_s,
-    )
 
 
 def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: bool = True) -> Case:

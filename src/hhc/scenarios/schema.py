@@ -146,13 +146,13 @@ class PreviewSpec(_Spec):
     #: lidar sweeps / ultrasonic readings per second, Hz; None: the kind's default (25 / 20)
     forward_rate_hz: PositiveFloat | None = None
     #: lidar returns per sweep; None: 60 (ultrasonic: always 1)
-    returns_per_sweep: int | None = Field(None, ge=1)
+    returns_per_sweep: int | None = Field(default=None, ge=1)
     #: range noise of the lidar / ultrasonic, m; None: the kind's default (0.02 / 0.01)
     range_noise_std_m: NonNegFloat | None = None
     #: travel window of the ground extraction, m; None: the kind's default (1.0 / 2.0)
     ground_window_m: PositiveFloat | None = None
     #: share of the time the forward sensor gives no readings, in gaps of up to dropout_max_gap_s
-    dropout_share: float = Field(0.0, ge=0, lt=1)
+    dropout_share: float = Field(default=0.0, ge=0, lt=1)
     dropout_max_gap_s: PositiveFloat = 1.0
     #: notch the header accelerometer at this knife frequency before integrating it, Hz
     accel_notch_hz: PositiveFloat | None = None
@@ -174,7 +174,7 @@ class MpcSpec(_Spec):
     step_s: PositiveFloat | None = None
     preview_s: PositiveFloat | None = None
     rate_weight_s2: PositiveFloat | None = None
-    velocity_share: float | None = Field(None, gt=0, le=1)
+    velocity_share: float | None = Field(default=None, gt=0, le=1)
     #: false: the unconstrained LQ-preview variant of the same cost
     constrained: bool | None = None
 
@@ -336,17 +336,19 @@ class SineSweepSpec(_Spec):
 class CropSpec(_Spec):
     """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`, its defaults), seeded."""
 
-    mean_height_m: float = Field(_default(CropLayer, "mean_height_m"), ge=0, le=5)
+    mean_height_m: float = Field(default=_default(CropLayer, "mean_height_m"), ge=0, le=5)
     height_std_m: NonNegFloat = _default(CropLayer, "height_std_m")
     correlation_m: PositiveFloat = _default(CropLayer, "correlation_m")
-    ground_return_share: float = Field(_default(CropLayer, "ground_return_share"), ge=0, le=1)
+    ground_return_share: float = Field(
+        default=_default(CropLayer, "ground_return_share"), ge=0, le=1
+    )
     density_gain: NonNegFloat = _default(CropLayer, "density_gain")
     min_ground_return_share: float = Field(
-        _default(CropLayer, "min_ground_return_share"), ge=0, le=1
+        default=_default(CropLayer, "min_ground_return_share"), ge=0, le=1
     )
     stubble_height_m: NonNegFloat = _default(CropLayer, "stubble_height_m")
-    stubble_share: float = Field(_default(CropLayer, "stubble_share"), ge=0, le=1)
-    seed: int = Field(0, ge=0)
+    stubble_share: float = Field(default=_default(CropLayer, "stubble_share"), ge=0, le=1)
+    seed: int = Field(default=0, ge=0)
 
 
 class VibrationSpec(_Spec):
@@ -358,7 +360,7 @@ class VibrationSpec(_Spec):
     second_harmonic: NonNegFloat = _default(HeaderVibration, "second_harmonic")
     wander_share: NonNegFloat = _default(HeaderVibration, "wander_share")
     broadband_rms_m_s2: NonNegFloat = _default(HeaderVibration, "broadband_rms_m_s2")
-    seed: int = Field(0, ge=0)
+    seed: int = Field(default=0, ge=0)
 
 
 class ScenarioCase(_Spec):

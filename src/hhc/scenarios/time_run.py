@@ -9,7 +9,8 @@ import numpy as np
 
 from hhc.controllers.commissioning import DelayIdentification, identify_delay
 from hhc.controllers.feedforward import MpcLimits, preview_series
-from hhc.scenarios.case import COMMISSIONING_SEED_OFFSET, Case
+from hhc.scenarios.case import Case
+from hhc.scenarios.parts import COMMISSIONING_SEED_OFFSET
 from hhc.scenarios.schema import ReferenceSpec
 from hhc.sim import prepare
 from hhc.sim.result import SimulationResult

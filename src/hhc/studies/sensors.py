@@ -30,11 +30,11 @@ from hhc.controllers.forward_sensor import FALLBACK_CONFIDENCE, Dropouts, Forwar
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainSensor
 from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
-from hhc.scenarios.case import (
+from hhc.scenarios.case import Case
+from hhc.scenarios.parts import (
     DROPOUT_SEED_OFFSET,
     SELF_MEASURED_SEED_OFFSET,
     SENSOR_PREVIEW_SEED_OFFSET,
-    Case,
     _crop,
 )
 
