@@ -308,20 +308,25 @@ def _bad_logs(tmp):
     return paths
 
 
-def test_bad_logs_one_line_exit_2(tmp_path):
+def test_bad_logs_one_line_exit_2(tmp_path, capsys):
+    # every bad log in this process (an uncaught exception fails the test), and the first
+    # also in a fresh interpreter for the real exit status and streams
     paths = _bad_logs(tmp_path)
     good = tmp_path / "good.csv"
     good.write_text(GOOD, encoding="utf-8")
     assert len(paths) >= 10
-    for name, path in paths.items():
+    for i, (name, path) in enumerate(paths.items()):
         out = tmp_path / f"out-{name}"
-        r = cli_subprocess(
-            "identify", "--pulse", str(path), "--closed-loop", str(good), "--out", str(out)
-        )
-        assert r.returncode == 2, (name, r.stderr)
-        assert len(r.stderr.strip().splitlines()) == 1, (name, r.stderr)
-        assert "Traceback" not in r.stderr
-        assert str(path.name) in r.stderr or "pulse log" in r.stderr, (name, r.stderr)
+        args = ("identify", "--pulse", str(path), "--closed-loop", str(good), "--out", str(out))
+        if i == 0:
+            r = cli_subprocess(*args)
+            code, stderr = r.returncode, r.stderr
+        else:
+            code, _, stderr = run(capsys, *args)
+        assert code == 2, (name, stderr)
+        assert len(stderr.strip().splitlines()) == 1, (name, stderr)
+        assert "Traceback" not in stderr
+        assert str(path.name) in stderr or "pulse log" in stderr, (name, stderr)
         assert not (out / "machine.toml").exists()
 
 

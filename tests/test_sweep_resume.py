@@ -82,6 +82,7 @@ def _raw_points(csv_path: Path) -> list[int]:
     return [int(r[0]) for r in rows[1:]]
 
 
+@pytest.mark.slow  # three killed sweeps with the default workers and a fresh one
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 def test_kill_9_three_times_with_default_workers_then_resume_equals_fresh(tmp_path):
     n = 40
