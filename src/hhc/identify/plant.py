@@ -71,9 +71,7 @@ class FrequencyResponse:
         }
 
 
-def _coefficients(
-    t: np.ndarray, x: np.ndarray, f_hz: np.ndarray, t0: float, span: float
-) -> np.ndarray:
+def _coefficients(t: np.ndarray, x: np.ndarray, f_hz: np.ndarray, t0: float) -> np.ndarray:
     """Fourier coefficients (2/N) sum x e^{-j w (t - t0)} of samples covering one period."""
     n = x.size
     ph = np.exp(-2j * np.pi * np.outer(f_hz, t - t0))
@@ -129,9 +127,9 @@ def frequency_response(
     for s in train:
         t0 = log.t_s[s]
         sel = slice(s, s + np_)
-        us.append(_coefficients(log.t_s[sel], log.cylinder_pos_m[sel], f, t0, period_s))
+        us.append(_coefficients(log.t_s[sel], log.cylinder_pos_m[sel], f, t0))
         hs = (hidx >= s) & (hidx < s + np_)
-        ys.append(_coefficients(ht[hs], hy[hs], f, t0, period_s))
+        ys.append(_coefficients(ht[hs], hy[hs], f, t0))
     u = np.array(us)
     y = np.array(ys)
     m = u.shape[0]

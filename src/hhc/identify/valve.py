@@ -140,7 +140,7 @@ def simulate_stroke(
     return p0 + np.interp(t_s - delay, t_fine, pos, left=0.0)
 
 
-def _pulses(t: np.ndarray, u: np.ndarray) -> list[tuple[int, int]]:
+def _pulses(u: np.ndarray) -> list[tuple[int, int]]:
     """Index ranges [i0, i1) where the command holds one non-zero value."""
     out = []
     n = u.size
@@ -162,7 +162,7 @@ def _pulses(t: np.ndarray, u: np.ndarray) -> list[tuple[int, int]]:
 def _flow_points(log: TidyLog, delay: float, settle_s: float) -> list[FlowPoint]:
     t, u, x = log.t_s, log.valve_cmd, log.cylinder_pos_m
     pts = []
-    for i0, i1 in _pulses(t, u):
+    for i0, i1 in _pulses(u):
         lo, hi = t[i0] + delay + settle_s, t[i1 - 1] + delay
         sel = (t >= lo) & (t <= hi) & log.valid
         if np.count_nonzero(sel) < 4:
@@ -226,7 +226,7 @@ def _jacobian(log: TidyLog, mask: np.ndarray, theta: np.ndarray) -> np.ndarray:
 def fit_valve(log: TidyLog, max_delay_s: float = 1.5) -> ValveFit:
     """Fit Eqs. (21)-(23) with a dead band to a pulse-test log (see the module)."""
     t, u, x = log.t_s, log.valve_cmd, log.cylinder_pos_m
-    pulses = _pulses(t, u)
+    pulses = _pulses(u)
     ups = [p for p in pulses if u[p[0]] > 0]
     downs = [p for p in pulses if u[p[0]] < 0]
     if len(ups) < 2 or len(downs) < 2:
