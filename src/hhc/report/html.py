@@ -17,6 +17,7 @@ from typing import Any
 
 from hhc import paper
 from hhc.params import MachineParams
+from hhc.report.provenance import provenance_html
 from hhc.report.study import ReportPlan, machine_overrides
 
 __all__ = ["render_html", "fmt"]
@@ -380,6 +381,8 @@ def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Pa
                     _Cell(c["ms"], k + "ms", ".2f"),
                     _Cell(c["delay_margin_s"], k + "delay_margin_s", ".2f"),
                     rms,
+                    _Cell(c.get("p95_error_m"), k + "p95_error_m", ".2f", 100),
+                    _Cell(c.get("share_in_band"), k + "share_in_band", ".1f", 100),
                     _Cell(c["max_error_m"], k + "max_error_m", ".2f", 100),
                     _Cell(c["strikes"], k + "strikes", "d"),
                     worst_cell,
@@ -395,6 +398,8 @@ def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Pa
                 "Ms",
                 "DM (s)",
                 "RMS (cm)",
+                "p95 (cm)",
+                "in band (%)",
                 "max (cm)",
                 "strikes",
                 "worst RMS (cm)",
@@ -542,7 +547,8 @@ def render_html(plan: ReportPlan, data: dict[str, Any], figures: dict[str, Path]
         f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body><main>"
         f"<h1>{html.escape(title)}</h1>"
-        f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
+        + provenance_html(plan.provenance)
+        + f"<p class='lead'>Header height control after Xie, Alleyne, Greer and Deneault, \"Fundamental Limits in "
         f"Combine Harvester Header Height Control\": the machine, its limits, the paper's experiments, controllers "
         f"that get past the limits, and what-if studies. Plant for the limits: {html.escape(str(data['limits'].get('plant_label', plan.plant)))}. "
         f"SI units; frequencies in Hz.</p>" + toc + "".join(sections) + "</main></body></html>"

@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 
 from hhc.scenarios.case import Case, build_cases
+from hhc.scenarios.describe import describe_case, setup
 from hhc.scenarios.schema import Scenario
 from hhc.scenarios.sine_sweep import SineSweepResult, run_sine_sweep
-from hhc.scenarios.time_run import run_time
+from hhc.scenarios.time_run import run_time_reported
 from hhc.sim.result import SimulationResult
 
 __all__ = ["CaseResult", "ScenarioResult", "run_case", "run_scenario"]
@@ -43,6 +44,9 @@ class CaseResult:
     case: Case
     result: SimulationResult | None = None
     sweep: SineSweepResult | None = None
+    #: what the preview command reports (fallback share, ground error, MPC solve times),
+    #: or None (:func:`hhc.scenarios.time_run.preview_command`)
+    preview: dict[str, Any] | None = None
 
     def summary(self) -> dict[str, Any]:
         """Metrics for JSON and tables (SI units in the keys)."""
@@ -52,14 +56,23 @@ class CaseResult:
             "plant_label": self.case.plant.label,
             "delay_s": self.case.actuator.delay_s,
         }
+        # words and keys from the case as resolved and run (file, case, every --set)
+        how = (self.case.spec, self.case.actuator.delay_s)
+        run = {"speed_m_s": self.case.travel.speed_m_s, "duration_s": self.case.step.duration_s}
+        out["description"] = describe_case(*how, **run)
+        out["setup"] = setup(*how, **run)
         if self.result is not None:
             r = self.result
             m = r.metrics
             strikes = r.strikes
+            u = r.l_c_dot_cmd_m_s
             out.update(
                 rms_error_m=m.rms_error_m,
                 max_error_m=m.max_abs_error_m,
+                p95_error_m=None if r.diverged else float(np.percentile(np.abs(r.error_m), 95)),
                 share_outside_band=m.share_outside_band,
+                share_in_band=1.0 - m.share_outside_band,
+                max_command_step_m_s=float(np.max(np.abs(np.diff(u)))) if u.size > 1 else 0.0,
                 band_m=r.band_m,
                 strikes=strikes.count,
                 strike_positions_m=[float(x) for x in strikes.x_m[:20]],
@@ -70,6 +83,8 @@ class CaseResult:
                 diverged=r.diverged,
                 diverged_at_s=r.diverged_at_s,
             )
+            if self.preview is not None:
+                out.update(self.preview)
         if self.sweep is not None:
             s = self.sweep
             out.update(
@@ -102,11 +117,13 @@ class ScenarioResult:
     cases: list[CaseResult] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
+        cases = [c.summary() for c in self.cases]
         return {
             "scenario": self.scenario.name,
             "version": self.scenario.version,
             "experiment": self.scenario.experiment,
-            "cases": [c.summary() for c in self.cases],
+            "cases": cases,
+            "description": " | ".join(c["description"] for c in cases),
         }
 
 
@@ -123,7 +140,8 @@ def run_case(case: Case, progress: Progress | None = None) -> CaseResult:
     """
     if case.spec.experiment == "sine-sweep":
         return CaseResult(case.name, case, sweep=run_sine_sweep(case, progress))
-    result = CaseResult(case.name, case, result=run_time(case))
+    run, report = run_time_reported(case)
+    result = CaseResult(case.name, case, result=run, preview=report)
     if progress:
         progress(case.name, 1, 1)
     return result
