@@ -130,6 +130,7 @@ def test_fit_on_held_back_data(case):
     assert 0 < d["fit_pulse"] < 0.05
 
 
+@pytest.mark.slow  # identify, then limits and report on the identified machine
 def test_cli_identify_then_limits_and_report_keys(case, capsys):
     machine, _, _, tmp = case
     out = tmp / "id"
@@ -495,6 +496,7 @@ def _write_can(df, path, db):
     writer.stop()
 
 
+@pytest.mark.slow  # writes and reads MDF4 and two CAN formats
 def test_mdf4_and_can_logs(tmp_path, capsys):
     """The same identification from an MDF4 pulse log with a CAN .blf closed-loop log, and
     from a .asc pulse log; DBC-decoded signals carry their units (height in mm)."""

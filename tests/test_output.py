@@ -99,6 +99,7 @@ def test_a_report_with_a_bad_sweep_keeps_the_previous_sweep_tables(tmp_path):
     assert _snapshot(out) == before
 
 
+@pytest.mark.slow  # five fresh interpreters
 @pytest.mark.parametrize("command", ["simulate", "compare", "limits", "operating-points", "report"])
 def test_out_that_is_a_file_is_refused_before_computing(tmp_path, command):
     target = tmp_path / "taken"

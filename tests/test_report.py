@@ -121,6 +121,7 @@ def test_report_files_and_sections(report):
     assert "The binding limit for this machine is the transport delay" in html
 
 
+@pytest.mark.slow  # runs limits, simulate, compare and sweep again to compare cell by cell
 def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
     """Every number in the report comes from the code paths of hhc limits,
     hhc simulate, hhc compare and hhc sweep; checked cell by cell against their --json."""

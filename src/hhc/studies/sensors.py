@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy import signal
@@ -40,7 +40,7 @@ from hhc.scenarios.case import (
 
 __all__ = ["SensorStudy", "sensor_study"]
 
-KINDS = ("simple", "lidar", "ultrasonic")
+KINDS: tuple[Literal["simple", "lidar", "ultrasonic"], ...] = ("simple", "lidar", "ultrasonic")
 
 
 @dataclass(frozen=True, eq=False)
