@@ -1,4 +1,4 @@
-"""Real-time check of the preview MPC (``mpc-preview``, issue 14); prints JSON.
+"""Real-time check of the preview MPC (``mpc-preview``); prints JSON.
 
 The MPC's QP (:class:`hhc.controllers.mpc.PreviewMpc`: 20 move-blocked commands over the
 delay plus 1 s of preview, velocity and stroke bounds) is solved with OSQP, warm-started,
@@ -13,7 +13,7 @@ Reported per run: the solve time's median, 99th percentile and maximum as thread
 (the solver's own work) and as wall-clock time (on a machine shared with other jobs it
 includes the time the thread was preempted), and the ratio of the median to the median of
 the unconstrained LQ-preview solve of the same cost (one matrix-vector product) in the same
-process. Real-time budget (issue 14): median < 1 ms, maximum < 5 ms.
+process. Real-time budget: median < 1 ms, maximum < 5 ms.
 
 Usage: ``python benchmarks/bench_mpc.py``
 """

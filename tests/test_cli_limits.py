@@ -1,4 +1,4 @@
-"""`hhc limits`: the issue's acceptance lines, run through the CLI."""
+"""`hhc limits` run through the CLI: the paper's loops and the designed controllers."""
 
 import json
 

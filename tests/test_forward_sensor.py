@@ -1,4 +1,4 @@
-"""Forward sensors that see crop, lose readings, and the ground extracted from them (issue 14).
+"""Forward sensors that see crop, lose readings, and the ground extracted from them.
 
 Each test states what it checks and its tolerance. The field is the ground of the shipped
 field-iso-c scenario (ISO 8608 class C, seed 8608) at 2.5 m/s."""
@@ -28,7 +28,7 @@ def _rms(sensor, field):
 
 
 def test_lidar_on_a_crop_with_20_percent_ground_returns_is_within_2_cm(field):
-    # issue 14 acceptance: lidar, 20 % ground returns, field-iso-c, 2.5 m/s: RMS of the
+    # lidar, 20 % ground returns, field-iso-c, 2.5 m/s: RMS of the
     # extracted ground against the true ground <= 2 cm (measured 0.4-0.6 cm); three crop
     # seeds, so one lucky crop does not carry it
     for seed in (0, 1, 2):
@@ -138,7 +138,7 @@ def dropout_runs(request):
 
 
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
-    # issue 14 acceptance, lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
+    # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
     # <= 50 % (measured +17 % and +20 %), and the run reports its share of time in fallback
     # (measured 17 % and 12 %: the gaps plus the window refilling after each, where the
@@ -151,7 +151,7 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
 
 
 def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
-    # issue 14 acceptance: no command step (between samples) exceeds the largest step
+    # no command step (between samples) exceeds the largest step
     # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost
     # smooths the return from a fallback); not by lookahead-sensor (8.34 vs 8.12 mm/s,
     # +2.7 %), marked xfail below
@@ -159,7 +159,7 @@ def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request)
     if design == "lookahead-sensor":
         request.applymarker(
             pytest.mark.xfail(
-                reason="issue 14's strict bound is not met by the look-ahead feedforward: its "
+                reason="the strict bound is not met by the look-ahead feedforward: its "
                 "largest command step with dropouts is 2.7 % above the largest without",
                 strict=False,
             )

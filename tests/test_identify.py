@@ -4,8 +4,8 @@ The logs come from hhc's nonlinear simulator (Eqs. 1-16 with the Eq. 22 valve, a
 and an exact delay that is not a multiple of the 10 ms log period), recorded with 4 mm
 height noise, a 20 Hz height sensor holding its readings, a 100 Hz logger with time-stamp
 jitter, a height offset and quantised readings. The truth is the machine's own
-linearization at the test height (:func:`hhc.identify.validate.truth`). Tolerances are those
-of the issue's acceptance.
+linearization at the test height (:func:`hhc.identify.validate.truth`). Each tolerance is stated
+where it is checked.
 """
 
 import json

@@ -1,4 +1,4 @@
-"""The preview MPC (``mpc-preview``, issue 14): the QP against its unconstrained LQ-preview
+"""The preview MPC (``mpc-preview``): the QP against its unconstrained LQ-preview
 twin, its constraints, and the paper's block test with a binding velocity limit. Each test
 states what it checks and its tolerance."""
 
@@ -90,7 +90,7 @@ def _blocks(design, limit):
 
 
 def test_mpc_beats_the_lookahead_by_1_3x_where_the_velocity_limit_binds():
-    # issue 14 acceptance: paper-blocks case 3 (nonlinear combine, 0.3 s delay) with the
+    # paper-blocks case 3 (nonlinear combine, 0.3 s delay) with the
     # cylinder velocity limited to 0.03 m/s: mpc-preview's RMS error >= 1.3x lower than the
     # look-ahead feedforward's (measured 0.626 vs 0.416 cm, 1.50x)
     free = _blocks("lookahead-sensor", None)

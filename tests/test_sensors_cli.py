@@ -1,4 +1,4 @@
-"""`hhc sensors` (issue 14): the ground-estimate error per forward sensor kind and the
+"""`hhc sensors`: the ground-estimate error per forward sensor kind and the
 vibration's effect on the self-measured ground, from the command line."""
 
 import json

@@ -1,5 +1,5 @@
-"""Header vibration at the accelerometer and its rejection in the self-measured ground
-(issue 14). Each test states what it checks and its tolerance."""
+"""Header vibration at the accelerometer and its rejection in the self-measured ground.
+Each test states what it checks and its tolerance."""
 
 import numpy as np
 import pytest
@@ -33,7 +33,7 @@ def _rms(e):
 
 
 def test_knife_vibration_grows_the_self_measured_ground_error_by_at_most_30_percent(field):
-    # issue 14 acceptance: 8.5 Hz, 3 m/s^2 knife drive (plus 1 m/s^2 broadband) at the
+    # 8.5 Hz, 3 m/s^2 knife drive (plus 1 m/s^2 broadband) at the
     # accelerometer: the self-measured ground's RMS error grows by <= 30 % over the
     # vibration-free case (measured +10 %); two noise seeds
     vib = HeaderVibration(knife_frequency_hz=8.5, knife_accel_m_s2=3.0, seed=1)

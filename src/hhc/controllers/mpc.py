@@ -21,7 +21,7 @@ earlier instead. :class:`PreviewMpc` is a linear MPC on the delayed design model
 u = -H^-1 g (one matrix-vector product): the check that the QP solves the same problem
 (where no constraint binds, both give the same command).
 
-How it runs (issue 14): the MPC is the feedforward part of a two-degree-of-freedom loop.
+How it runs: the MPC is the feedforward part of a two-degree-of-freedom loop.
 Its state is its own model's, driven by the commands it issued; the feedback on the
 measured height is the PI of Eq. (30), as for the look-ahead designs, and corrects what the
 model does not know. So :meth:`PreviewMpc.run` steps the MPC over the controller samples

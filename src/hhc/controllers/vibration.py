@@ -6,9 +6,9 @@ shaken by the knife drive and, through the feeder house, by the threshing drum a
 engine. :class:`HeaderVibration` is that acceleration at the sensor (local structural
 vibration, which the height sensor does not see, so it is all error):
 
-- the knife drive: a sickle knife reciprocating at ``knife_frequency_hz`` (issue 14: 8-10
+- the knife drive: a sickle knife reciprocating at ``knife_frequency_hz`` (8-10
   Hz; a knife drive of 1000-1200 strokes per minute, two strokes per cycle, is 8.3-10 Hz),
-  amplitude ``knife_accel_m_s2`` (default 3 m/s^2, the issue's test case), with the
+  amplitude ``knife_accel_m_s2`` (default 3 m/s^2, the test case), with the
   slider-crank's second harmonic at ``second_harmonic`` of it (chosen 0.25) and a slow
   wander of the drive speed (``wander_share`` +-2 % over 20 s, chosen) so a notch cannot be
   razor thin;
@@ -17,7 +17,7 @@ vibration, which the height sensor does not see, so it is all error):
   orders as the feeder house passes them, below the accelerometer's anti-alias filter at
   the 100 Hz sample rate), ``broadband_rms_m_s2`` RMS (1 m/s^2, chosen).
 
-All defaults except the issue's 8.5 Hz and 3 m/s^2 are chosen, not measured: a header
+All defaults except the test case's 8.5 Hz and 3 m/s^2 are chosen, not measured: a header
 maker's own accelerometer log replaces them.
 
 Double integration already divides the vibration by (2 pi f)^2: 3 m/s^2 at 8.5 Hz is

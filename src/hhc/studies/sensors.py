@@ -1,4 +1,4 @@
-"""What the look-ahead's sensors see in a real field (issue 14): the ground each forward
+"""What the look-ahead's sensors see in a real field: the ground each forward
 sensor kind extracts from the crop, and the header vibration the self-measured ground rejects.
 
 :func:`sensor_study` takes a built case (e.g. ``field-iso-c-v3``: crop, dropouts, vibration)

@@ -16,7 +16,7 @@ the path with seeded spatial variation:
   * d)`` with d the standardised deviation, clipped to [``min_ground_return_share``, 1].
 
 All the defaults are chosen (not from the paper): a wheat crop of 0.85 m +- 0.1 m, a
-20 % ground-return share (the issue's test case), 10 % stubble returns of up to 0.15 m.
+20 % ground-return share (the test case of the sensor study), 10 % stubble returns of up to 0.15 m.
 
 A profile sampled at ``dx_m`` over ``length_m`` is made once from the seed; positions
 outside it take the nearest end (like the measured terrain).
