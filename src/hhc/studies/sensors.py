@@ -1,4 +1,4 @@
-"""What the look-ahead's sensors see in a real field (issue 14): the ground each forward
+"""What the look-ahead's sensors see in a real field: the ground each forward
 sensor kind extracts from the crop, and the header vibration the self-measured ground rejects.
 
 :func:`sensor_study` takes a built case (e.g. ``field-iso-c-v3``: crop, dropouts, vibration)
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy import signal
@@ -40,7 +40,7 @@ from hhc.scenarios.parts import (
 
 __all__ = ["SensorStudy", "sensor_study"]
 
-KINDS = ("simple", "lidar", "ultrasonic")
+KINDS: tuple[Literal["simple", "lidar", "ultrasonic"], ...] = ("simple", "lidar", "ultrasonic")
 
 
 @dataclass(frozen=True, eq=False)
