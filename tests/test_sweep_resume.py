@@ -82,6 +82,7 @@ def _raw_points(csv_path: Path) -> list[int]:
     return [int(r[0]) for r in rows[1:]]
 
 
+@pytest.mark.slow  # three killed sweeps with the default workers and a fresh one
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 def test_kill_9_three_times_with_default_workers_then_resume_equals_fresh(tmp_path):
     n = 40
@@ -255,7 +256,7 @@ def test_a_million_point_grid_needs_yes_and_shows_size_and_time(tmp_path):
 
 
 def test_ten_million_samples_are_refused_even_with_yes(tmp_path):
-    text = SWEEP.format(n="1e7", scenario="paper-blocks", extra="")
+    text = SWEEP.format(n="10000000", scenario="paper-blocks", extra="")
     (tmp_path / "big.toml").write_text(text, encoding="utf-8")
     with pytest.raises(InputError, match=r"10,000,000 points .* expected at most 5,000,000"):
         plan_sweep(*load_sweep(tmp_path / "big.toml"), confirmed=True)
@@ -270,12 +271,15 @@ def test_ten_million_samples_are_refused_even_with_yes(tmp_path):
         ("tcp://127.0.0.1:1", "no Dask scheduler answered"),
     ],
 )
-def test_bad_scheduler_is_one_line(tmp_path, address, named):
+def test_bad_scheduler_is_one_line(tmp_path, address, named, monkeypatch):
+    # the unreachable address waits out the connect timeout: 1 s here instead of 10 s
+    monkeypatch.setattr("hhc.sweeps.runner.SCHEDULER_TIMEOUT_S", 1.0)
     with pytest.raises(InputError, match=named):
         client = connect_scheduler(address)
         client.close()
 
 
+@pytest.mark.slow  # waits out the 10 s connect timeout
 def test_unreachable_scheduler_in_the_cli_is_one_line_and_writes_nothing(tmp_path):
     sweep = _write(tmp_path, 4)
     res = subprocess.run(

@@ -78,6 +78,21 @@ def _machine(path: Path | None) -> MachineParams:
     return load_machine(path) if path is not None else MachineParams()
 
 
+def _physical_machine(path: Path | None, command: str) -> MachineParams:
+    """The machine for a command that needs the physical model (Eqs. 1-16): an identified
+    machine (``hhc identify``) has none, so it is refused with one line."""
+    params = _machine(path)
+    if params.identified is not None:
+        from hhc.errors import InputError
+
+        raise InputError(
+            f"machine file '{path}': an identified machine has no physical model for "
+            f"`hhc {command}` (its plant is the identified one); expected a machine file "
+            "of physical parameters, or use limits/simulate/compare/sweep/report"
+        )
+    return params
+
+
 def _print_json(obj: Any) -> None:
     from hhc.output import dumps_json
 
@@ -105,15 +120,34 @@ def _controller_names(names: str) -> list[str]:
     return wanted
 
 
+def progress_wanted(show: bool) -> bool:
+    """A progress bar only where someone watches: both stdout and stderr a terminal (quiet
+    when either is piped or redirected, and with ``--json``, which callers pass as ``show``)."""
+    import sys
+
+    return bool(show) and sys.stdout.isatty() and sys.stderr.isatty()
+
+
 def _progress(show: bool):
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    """A rich progress bar on stderr (elapsed and remaining time), shown when
+    :func:`progress_wanted`, removed when done."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
+        MofNCompleteColumn(),
         TimeElapsedColumn(),
+        TimeRemainingColumn(),
         console=Console(stderr=True),
-        disable=not show,
+        disable=not progress_wanted(show),
         transient=True,
     )
 

@@ -25,10 +25,14 @@ from typing import Any
 import control
 import numpy as np
 
+from hhc.analysis.frequency import bandwidth_hz, peak_sensitivity
+from hhc.analysis.margins import margins
 from hhc.analysis.stability import stability
-from hhc.analysis.tuning import grid_metrics, tune_pid
+from hhc.analysis.tuning import tune_pid
+from hhc.controllers.forward_sensor import ForwardSensor
 from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.lqg import lqg_delayed
+from hhc.controllers.mpc import MpcSettings
 from hhc.controllers.pid import PI_EQ30, PID
 from hhc.controllers.registry import design_entry, design_names
 from hhc.controllers.smith import smith_predictor, tune_smith
@@ -42,7 +46,7 @@ DESIGN_NAMES = design_names()
 
 @dataclass(frozen=True)
 class LoopFigures:
-    """Grid estimates of the feedback loop: stability, bandwidths (Hz), Ms, delay margin (s)."""
+    """The feedback loop's stability, bandwidths (Hz), Ms and delay margin (s), delay exact."""
 
     stable: bool
     bandwidth_hz: float
@@ -59,7 +63,9 @@ class Design:
     description: str
     pid: PID | None = None
     statespace: control.StateSpace | None = None
-    preview: TerrainSensor | TerrainMap | None = None
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None
+    #: The preview MPC's settings (``mpc-preview``), else None: the look-ahead feedforward.
+    mpc: MpcSettings | None = None
     inverse: InverseKind = "full"
     filter_s: float = 0.1
     #: The feedforward's delay uncertainty, s: the preview target is hedged over the delay
@@ -85,52 +91,102 @@ class Design:
     def period_s(self) -> float | None:
         return None if self.statespace is None else float(self.statespace.dt)
 
+    def sampled(self) -> tuple[control.StateSpace, float]:
+        """The discrete state-space controller and its period, s (a design without a PID)."""
+        if self.statespace is None:
+            raise ValueError(f"design {self.name!r}: a PID, not a sampled state-space controller")
+        return self.statespace, float(self.statespace.dt)
+
     def loop_response(
         self, omega_rad_s: np.ndarray, plant: control.TransferFunction, delay_s: float
     ) -> np.ndarray:
         """L(j omega) = C(j omega) P(j omega) e^{-j omega T} broken at the plant input."""
+        return self.loop_on_path(omega_rad_s, DelayedTF(control.tf(plant), delay_s))
+
+    def loop_on_path(self, omega_rad_s: np.ndarray, path: DelayedTF) -> np.ndarray:
+        """L(j omega) = C(j omega) G(j omega) with G the actuator path and plant (delay exact)."""
         w = np.asarray(omega_rad_s, dtype=float)
-        p = DelayedTF(control.tf(plant), delay_s).freqresp(w)
+        p = path.freqresp(w)
         if self.pid is not None:
             return DelayedTF(self.pid.tf()).freqresp(w) * p
-        ts = self.period_s
+        ss, ts = self.sampled()
         z = np.exp(1j * w * ts)
         zoh = np.where(w > 0, (1.0 - np.exp(-1j * w * ts)) / (1j * w * ts), 1.0)
-        resp = np.asarray(self.statespace(z))  # shape (1, n_inputs, n_freq) or (n_freq,)
+        resp = np.asarray(ss(z))  # shape (1, n_inputs, n_freq) or (n_freq,)
         resp = resp.reshape(-1, w.size) if resp.ndim > 1 else resp[None, :]
         c_e = resp[0]
         c_w = resp[1] if resp.shape[0] > 1 else 0.0
         # u = C_e e + C_w w with e = -h and w = s h (absolute tip velocity): L = (C_e - C_w s) P
         return (c_e - c_w * 1j * w) * zoh * p
 
-    def figures(self, plant: control.TransferFunction, delay_s: float) -> LoopFigures:
-        """Stability from the discrete closed loop (sampled designs) or the Nyquist count
-        on the grid (PID), and the grid's bandwidths, Ms and delay margin."""
-        omega = np.geomspace(2 * np.pi * 1e-4, 2 * np.pi * 45.0, 8000)
-        loop = self.loop_response(omega, plant, delay_s)
-        stable, bw, ms, dm = grid_metrics(loop, omega)
-        _, bw3, _, _ = grid_metrics(loop, omega, level=1 / np.sqrt(2))
-        if self.statespace is not None:
-            stable = _sampled_loop_stable(self, plant, delay_s)
+    def figures(
+        self,
+        plant: control.TransferFunction,
+        delay_s: float,
+        actuator: DelayedTF | None = None,
+    ) -> LoopFigures:
+        """Stability, bandwidths, Ms and delay margin of the feedback loop, the delay exact.
+
+        Every number comes from the exact-delay analysis of ``hhc limits``
+        (:mod:`hhc.analysis.frequency`, :mod:`hhc.analysis.margins`); a sampled design's
+        loop is evaluated at z = e^{j omega Ts} with its zero-order hold. Stability: the
+        argument principle on the exact delay (PID) or the poles of the discretized closed
+        loop (sampled designs). ``actuator`` is the path from velocity command to cylinder
+        velocity (default: the pure delay ``delay_s``; with a valve, Eq. 22 in it).
+
+        Examples
+        --------
+        >>> import hhc
+        >>> d = design_controller("pi-eq30", hhc.published_plant(), 0.3)
+        >>> round(d.figures(hhc.published_plant(), 0.3).bandwidth_hz, 4)  # as in hhc limits
+        0.1759
+        """
+        path = actuator if actuator is not None else DelayedTF(control.tf([1.0], [1.0]), delay_s)
+        if self.pid is not None:
+            loop: Any = path * self.pid.tf() * control.tf(plant)
+            stable = stability(loop).stable
         else:
-            # the grid count gives up (unstable) where it cannot resolve the phase; the
-            # argument principle on the exact delay (as in ``hhc limits``) does not
-            stable = stability(
-                DelayedTF(control.tf([1.0], [1.0]), delay_s) * self.pid.tf() * control.tf(plant)
-            ).stable
-        return LoopFigures(stable, bw, bw3, ms, dm)
+            loop = _SampledLoop(self, path * control.tf(plant))
+            stable = _sampled_loop_stable(
+                self, control.tf(path.rational) * control.tf(plant), path.delay_s
+            )
+        dm = margins(loop).delay_margin_s if stable else float("nan")
+        return LoopFigures(
+            bool(stable),
+            bandwidth_hz(loop, "S=0dB"),
+            bandwidth_hz(loop, "S=-3dB"),
+            peak_sensitivity(loop)[0],
+            dm,
+        )
+
+
+class _SampledLoop:
+    """The loop of a sampled design in the shape the exact-delay analysis takes (the
+    ``freqresp``, ``poles``, ``zeros`` and ``delay_s`` of a :class:`DelayedTF`)."""
+
+    def __init__(self, design: Design, path: DelayedTF) -> None:
+        self.design, self.path, self.delay_s = design, path, path.delay_s
+
+    def freqresp(self, omega_rad_s: np.ndarray) -> np.ndarray:
+        w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+        return self.design.loop_on_path(w, self.path)
+
+    def poles(self) -> np.ndarray:
+        return np.asarray(self.path.rational.poles())
+
+    def zeros(self) -> np.ndarray:
+        return np.asarray(self.path.rational.zeros())
 
 
 def _sampled_loop_stable(design: Design, plant: control.TransferFunction, delay_s: float) -> bool:
     """Closed-loop poles of the discretized plant, delay line and controller inside |z| < 1
     (a marginal hidden mode at z = 1, e.g. the Smith predictor's model integrator, is allowed)."""
-    ts = design.period_s
+    ss, ts = design.sampled()
     n = round(delay_s / ts)
     pd = control.c2d(control.ss(plant), ts)
     plant_d = (
         control.ss(pd * control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=ts)) if n else control.ss(pd)
     )
-    ss = design.statespace
     # negative feedback closes u = -loop(u): the first controller input is e = -h, the second
     # (skyhook) w = +(h[k] - h[k-1]) / Ts, so the second channel carries -diff
     if ss.ninputs == 1:
@@ -223,24 +279,58 @@ def lookahead_design(
     delay_s: float,
     *,
     name: str,
-    preview: TerrainSensor | TerrainMap | None = None,
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
     **_: Any,
 ) -> Design:
     """PI of Eq. (30) plus feedforward from the preview source (default: its defaults)."""
+    source = _preview_source(name, preview)
+    return Design(
+        name, f"PI of Eq. (30) + feedforward from a {_what(source)}", pid=PI_EQ30, preview=source
+    )
+
+
+def mpc_design(
+    plant: control.TransferFunction,
+    delay_s: float,
+    *,
+    name: str,
+    preview: TerrainSensor | ForwardSensor | None = None,
+    **settings: Any,
+) -> Design:
+    """PI of Eq. (30) plus the preview MPC of :mod:`hhc.controllers.mpc` (settings: the
+    registry's, see :class:`~hhc.controllers.mpc.MpcSettings`)."""
+    source = _preview_source(name, preview)
+    mpc = MpcSettings(**{k: settings[k] for k in MpcSettings.__dataclass_fields__})
+    kind = "preview MPC (OSQP)" if mpc.constrained else "LQ preview (unconstrained)"
+    return Design(
+        name,
+        f"PI of Eq. (30) + {kind} from a {_what(source)}, {mpc.preview_s:g} s beyond the delay",
+        pid=PI_EQ30,
+        preview=source,
+        mpc=mpc,
+    )
+
+
+def _preview_source(
+    name: str, preview: TerrainSensor | TerrainMap | ForwardSensor | None
+) -> TerrainSensor | TerrainMap | ForwardSensor:
     kind = design_entry(name).preview
     source = (
         preview if preview is not None else (TerrainSensor() if kind == "sensor" else TerrainMap())
     )
-    if kind == "sensor" and not isinstance(source, TerrainSensor):
-        raise ValueError(f"{name} needs a TerrainSensor preview")
+    if kind == "sensor" and not isinstance(source, (TerrainSensor, ForwardSensor)):
+        raise ValueError(f"{name} needs a forward sensor preview (TerrainSensor or ForwardSensor)")
     if kind == "map" and not isinstance(source, TerrainMap):
         raise ValueError(f"{name} needs a TerrainMap preview")
-    what = (
-        f"sensor {source.lead_m:g} m ahead"
-        if isinstance(source, TerrainSensor)
-        else f"map {source.resolution_m:g} m grid"
-    )
-    return Design(name, f"PI of Eq. (30) + feedforward from a {what}", pid=PI_EQ30, preview=source)
+    return source
+
+
+def _what(source: TerrainSensor | TerrainMap | ForwardSensor) -> str:
+    if isinstance(source, TerrainMap):
+        return f"map {source.resolution_m:g} m grid"
+    if isinstance(source, ForwardSensor):
+        return f"{source.kind} {source.lead_m:g} m ahead"
+    return f"sensor {source.lead_m:g} m ahead"
 
 
 def _delay(delay_s: float) -> DelayedTF:
@@ -252,7 +342,7 @@ def design_controller(
     plant: control.TransferFunction,
     delay_s: float,
     period_s: float | None = None,
-    preview: TerrainSensor | TerrainMap | None = None,
+    preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
     ms_max: float | None = None,
     **settings: Any,
 ) -> Design:
@@ -269,8 +359,8 @@ def design_controller(
     period_s, ms_max, **settings
         Override the design's registry defaults (``period_s`` of the sampled designs,
         ``ms_max`` of the tuned ones, ...); None keeps the default.
-    preview : TerrainSensor or TerrainMap, optional
-        The preview source of a ``lookahead-*`` design.
+    preview : TerrainSensor, TerrainMap or ForwardSensor, optional
+        The preview source of a ``lookahead-*`` or ``mpc-preview`` design.
 
     Examples
     --------

@@ -23,13 +23,21 @@ from typing import Any
 import control
 
 from hhc import terrain as tr
-from hhc.controllers.design import Design, design_controller
-from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
+from hhc.controllers.design import Design, LoopFigures
+from hhc.controllers.pid import PID
 from hhc.errors import InputError
+from hhc.models.delayed import DelayedTF
+from hhc.models.hydraulics import velocity_command_path
 from hhc.models.plants import PlantModel, make_plant
 from hhc.params.io import machine_from_mapping
 from hhc.params.machine import MachineParams
-from hhc.scenarios.schema import ControllerSpec, PreviewSpec, Scenario
+from hhc.scenarios.parts import (
+    _design,
+    _design_config,
+    _gains_config,
+    _terrain,
+)
+from hhc.scenarios.schema import Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import LinearPlant, NonlinearPlant, for_simulation
 
@@ -42,20 +50,6 @@ __all__ = [
 ]
 
 SimPlant = LinearPlant | NonlinearPlant
-
-#: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
-#: map's noise, of the self-measured ground's height-sensor and accelerometer noise and of
-#: the commissioning test's sensor noise.
-SENSOR_PREVIEW_SEED_OFFSET = 1000
-MAP_PREVIEW_SEED_OFFSET = 2000
-SELF_MEASURED_SEED_OFFSET = 3000
-COMMISSIONING_SEED_OFFSET = 4000
-
-#: Filter time constant of the body-motion part of the feedforward with the self-measured
-#: tire ground, s: less than the preview's 0.1 s, which takes 43 % off the cancellation at
-#: the body's 1.37 Hz pitch mode; the quiet self-measured ground allows it (with the forward
-#: sensor's noisy reading of the tire ground it does not: there the preview's filter stays).
-SELF_MEASURED_BODY_FILTER_S = 0.07
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +133,33 @@ class Case:
         """Header height set point, m."""
         return self.spec.reference.height_m
 
+    @property
+    def pid(self) -> PID:
+        """The case's P/PI/PID gains as a :class:`~hhc.controllers.pid.PID` (for a
+        sampled design: the gains of its engine config, unused by the analysis)."""
+        c = self.controller
+        return PID(
+            c.kp_m_s_per_m,
+            c.ki_m_s_per_m_s if c.kind != "p" else 0.0,
+            c.kd_m_s_per_m_per_s if c.kind == "pid" else 0.0,
+            c.derivative_filter_s if c.kind == "pid" and c.kd_m_s_per_m_per_s else 0.0,
+        )
+
+    @property
+    def actuator_path(self) -> DelayedTF:
+        """Velocity command -> cylinder velocity: the delay and, if the case has it, the
+        valve of Eq. (22) (k_hydr cancels)."""
+        return velocity_command_path(
+            self.machine, "valve" if self.actuator.valve else "delay", delay_s=self.actuator.delay_s
+        )
+
+    def loop_figures(self) -> LoopFigures:
+        """Stability, bandwidths, Ms and delay margin of the case's feedback loop on its
+        plant model, the delay exact: the same analysis whether the controller is a named
+        design or the scenario's gains."""
+        design = self.design or Design("gains", "the scenario's gains", pid=self.pid)
+        return design.figures(self.plant.tf, self.actuator.delay_s, actuator=self.actuator_path)
+
     def with_speed(self, speed_m_s: float, duration_s: float | None = None) -> Case:
         """The same case at another ground speed (and run length), controller kept."""
         t = self.spec.travel
@@ -206,138 +227,6 @@ class Case:
         from hhc.scenarios.time_run import commissioning
 
         return commissioning(self)
-
-
-def _terrain(spec: Any) -> tr.Terrain | None:
-    kind = spec.kind
-    fields = spec.model_dump(exclude={"kind"})
-    if kind == "flat":
-        return None
-    if kind == "blocks":
-        return tr.TrapezoidBlocks(**fields)
-    if kind == "step":
-        return tr.Step(**fields)
-    if kind == "ramp":
-        return tr.Ramp(**fields)
-    if kind == "sine":
-        return tr.Sine(**fields)
-    if kind == "swept-sine":
-        return tr.SweptSine(**fields)
-    if kind == "iso8608":
-        return tr.iso8608_profile(
-            fields["road_class"], fields["length_m"], fields["seed"], dx_m=fields["dx_m"]
-        )
-    if kind == "csv":
-        return tr.read_terrain_csv(
-            fields["path"],
-            distance_unit=fields["distance_unit"],
-            elevation_unit=fields["elevation_unit"],
-        )
-    raise InputError(f"terrain.kind = {kind!r}: unknown")  # pragma: no cover - schema forbids it
-
-
-def _preview(name: str, p: PreviewSpec, seed: int) -> TerrainSensor | TerrainMap | None:
-    if name == "lookahead-sensor":
-        return TerrainSensor(
-            p.lead_m,
-            p.sample_rate_hz,
-            p.noise_std_m,
-            p.outlier_rate,
-            p.outlier_height_m,
-            p.median_window if p.median_window % 2 else p.median_window + 1,
-            seed + SENSOR_PREVIEW_SEED_OFFSET,
-        )
-    if name == "lookahead-map":
-        return TerrainMap(
-            p.map_resolution_m,
-            p.map_noise_std_m,
-            p.map_bias_m,
-            p.gnss_error_std_m,
-            p.gnss_correlation_s,
-            p.latency_s,
-            seed + MAP_PREVIEW_SEED_OFFSET,
-        )
-    return None
-
-
-def _body_filter_s(p: PreviewSpec) -> float:
-    if p.body_filter_s is not None:
-        return p.body_filter_s
-    return SELF_MEASURED_BODY_FILTER_S if p.tire_ground == "self-measured" else p.filter_s
-
-
-def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
-    """The engine's controller for a design: a PI/PID, or a discrete state space."""
-    if design.pid is not None:
-        pid = design.pid
-        return ControllerConfig(
-            kind="pid" if pid.kd else "pi",
-            kp_m_s_per_m=pid.kp,
-            ki_m_s_per_m_s=pid.ki,
-            kd_m_s_per_m_per_s=pid.kd,
-            derivative_filter_s=pid.derivative_filter_s or c.derivative_filter_s,
-            anti_windup=c.anti_windup,
-            tracking_time_s=c.tracking_time_s,
-            period_s=c.period_s,
-        )
-    return ControllerConfig.from_statespace(design.statespace)
-
-
-def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
-    c = spec.controller
-    assert c.design is not None
-    settings = c.design_settings()
-    if c.ms_max is not None and "ms_max" not in settings:
-        raise InputError(
-            f"{source}: controller.ms_max = {c.ms_max!r}: design {c.design!r} is not tuned "
-            "for a peak sensitivity; expected no ms_max"
-        )
-    try:
-        design = design_controller(
-            c.design,
-            basis.tf,
-            basis.delay_s,
-            preview=_preview(c.design, c.preview, spec.sensor.seed),
-            **settings,
-        )
-    except (ValueError, RuntimeError) as err:
-        raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
-    if design.preview is None:
-        return design
-    p = c.preview
-    tire_ground = None
-    if p.tire_ground == "self-measured":
-        s = spec.sensor
-        tire_ground = SelfMeasuredGround(
-            s.noise_std_m,
-            s.period_s or spec.dt_s,
-            p.accel_noise_m_s2_rt_hz,
-            p.ground_crossover_hz,
-            s.seed + SELF_MEASURED_SEED_OFFSET,
-        )
-    return dataclasses.replace(
-        design,
-        inverse=p.inverse,
-        filter_s=p.filter_s,
-        identify_delay=p.identify_delay,
-        identified_hedge_s=p.identified_hedge_s,
-        tire_ground=tire_ground,
-        body_filter_s=_body_filter_s(p),
-    )
-
-
-def _gains_config(c: ControllerSpec) -> ControllerConfig:
-    return ControllerConfig(
-        kind=c.kind,
-        kp_m_s_per_m=c.kp_m_s_per_m,
-        ki_m_s_per_m_s=c.ki_m_s_per_m_s,
-        kd_m_s_per_m_per_s=c.kd_m_s_per_m_per_s,
-        derivative_filter_s=c.derivative_filter_s,
-        dead_zone_m=c.dead_zone_m,
-        anti_windup=c.anti_windup,
-        tracking_time_s=c.tracking_time_s,
-        period_s=c.period_s,
-    )
 
 
 def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: bool = True) -> Case:

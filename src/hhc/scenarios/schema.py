@@ -10,9 +10,7 @@ version, never a silent edit.
 
 from __future__ import annotations
 
-import copy
 import math
-import tomllib
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -29,9 +27,12 @@ from pydantic import (
 from hhc.controllers.design import Design
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSensor
 from hhc.controllers.registry import design_entry
+from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.plants import PLANT_KINDS
+from hhc.scenarios.keys import apply_overrides, parse_override, validation_message
 from hhc.sim.config import ControllerConfig
+from hhc.terrain.crop import CropLayer
 
 __all__ = [
     "Scenario",
@@ -67,7 +68,7 @@ class PlantSpec(_Spec):
 
     kind: Annotated[str, AfterValidator(_known_plant)] = "published"
     zero_damping: float | None = Field(
-        None,
+        default=None,
         gt=0,
         lt=1,
         description="what-if for kind = 'published': both zero pairs of Eq. (20) at this damping ratio "
@@ -89,9 +90,9 @@ class ActuatorSpec(_Spec):
     """Valve and cylinder (Eqs. 21-23). Unset limits mean none."""
 
     delay_s: NonNegFloat | None = Field(
-        None, description="transport delay T, s; default the machine's delay_s"
+        default=None, description="transport delay T, s; default the machine's delay_s"
     )
-    valve: bool = Field(False, description="include the second-order valve of Eq. (22)")
+    valve: bool = Field(default=False, description="include the second-order valve of Eq. (22)")
     current_limit_a: PositiveFloat | None = None
     velocity_limit_m_s: PositiveFloat | None = None
     dead_band_a: NonNegFloat = 0.0
@@ -101,7 +102,7 @@ class SensorSpec(_Spec):
     period_s: PositiveFloat | None = None
     noise_std_m: NonNegFloat = 0.0
     lowpass_cutoff_hz: PositiveFloat | None = None
-    seed: int = Field(0, ge=0, description="seed of the sensor noise")
+    seed: int = Field(default=0, ge=0, description="seed of the sensor noise")
 
 
 def _default(cls: type, name: str) -> Any:
@@ -118,12 +119,12 @@ class PreviewSpec(_Spec):
     lead_m: NonNegFloat = _default(TerrainSensor, "lead_m")
     sample_rate_hz: PositiveFloat = _default(TerrainSensor, "sample_rate_hz")
     noise_std_m: NonNegFloat = _default(TerrainSensor, "noise_std_m")
-    outlier_rate: float = Field(_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
+    outlier_rate: float = Field(default=_default(TerrainSensor, "outlier_rate"), ge=0, le=1)
     outlier_height_m: NonNegFloat = _default(TerrainSensor, "outlier_height_m")
-    median_window: int = Field(_default(TerrainSensor, "median_window"), ge=1)
+    median_window: int = Field(default=_default(TerrainSensor, "median_window"), ge=1)
     map_resolution_m: PositiveFloat = _default(TerrainMap, "resolution_m")
     map_noise_std_m: NonNegFloat = _default(TerrainMap, "noise_std_m")
-    map_bias_m: float = Field(_default(TerrainMap, "bias_m"), gt=-1, lt=1)
+    map_bias_m: float = Field(default=_default(TerrainMap, "bias_m"), gt=-1, lt=1)
     gnss_error_std_m: NonNegFloat = _default(TerrainMap, "gnss_error_std_m")
     gnss_correlation_s: PositiveFloat = _default(TerrainMap, "gnss_correlation_s")
     latency_s: NonNegFloat = _default(TerrainMap, "latency_s")
@@ -138,6 +139,23 @@ class PreviewSpec(_Spec):
     ground_crossover_hz: PositiveFloat = _default(SelfMeasuredGround, "crossover_hz")
     #: filter of the body-motion part, s; None: 0.07 with the self-measured ground, else filter_s
     body_filter_s: PositiveFloat | None = None
+    #: the forward sensor (hhc.controllers.forward_sensor): "simple" (bare ground, stubble
+    #: outliers, running median: the keys above), "lidar" or "ultrasonic" (returns on the
+    #: crop of [crop], ground extracted in distance with a confidence)
+    forward_sensor: Literal["simple", "lidar", "ultrasonic"] = "simple"
+    #: lidar sweeps / ultrasonic readings per second, Hz; None: the kind's default (25 / 20)
+    forward_rate_hz: PositiveFloat | None = None
+    #: lidar returns per sweep; None: 60 (ultrasonic: always 1)
+    returns_per_sweep: int | None = Field(default=None, ge=1)
+    #: range noise of the lidar / ultrasonic, m; None: the kind's default (0.02 / 0.01)
+    range_noise_std_m: NonNegFloat | None = None
+    #: travel window of the ground extraction, m; None: the kind's default (1.0 / 2.0)
+    ground_window_m: PositiveFloat | None = None
+    #: share of the time the forward sensor gives no readings, in gaps of up to dropout_max_gap_s
+    dropout_share: float = Field(default=0.0, ge=0, lt=1)
+    dropout_max_gap_s: PositiveFloat = 1.0
+    #: notch the header accelerometer at this knife frequency before integrating it, Hz
+    accel_notch_hz: PositiveFloat | None = None
 
 
 def _known_design(name: str) -> str:
@@ -149,12 +167,25 @@ def _known_design(name: str) -> str:
 DesignName = Annotated[str, AfterValidator(_known_design)]
 
 
+class MpcSpec(_Spec):
+    """The preview MPC of ``mpc-preview`` (:class:`hhc.controllers.mpc.MpcSettings`); unset
+    keys take the registry's defaults (:mod:`hhc.controllers.registry`)."""
+
+    step_s: PositiveFloat | None = None
+    preview_s: PositiveFloat | None = None
+    rate_weight_s2: PositiveFloat | None = None
+    velocity_share: float | None = Field(default=None, gt=0, le=1)
+    #: false: the unconstrained LQ-preview variant of the same cost
+    constrained: bool | None = None
+
+
 class ControllerSpec(_Spec):
     """P (with dead zone), PI or PID by gains, or a named ``design`` (see
     :mod:`hhc.controllers.design`); the output is a cylinder velocity command (m/s)."""
 
     design: DesignName | None = None
     preview: PreviewSpec = PreviewSpec()
+    mpc: MpcSpec = MpcSpec()
     kind: Literal["p", "pi", "pid"] = _default(ControllerConfig, "kind")
     kp_m_s_per_m: NonNegFloat = _default(ControllerConfig, "kp_m_s_per_m")
     ki_m_s_per_m_s: NonNegFloat = _default(ControllerConfig, "ki_m_s_per_m_s")
@@ -166,12 +197,13 @@ class ControllerSpec(_Spec):
     )
     tracking_time_s: PositiveFloat = _default(ControllerConfig, "tracking_time_s")
     period_s: PositiveFloat | None = Field(
-        None,
+        default=None,
         description="controller period, s (None: continuous gains; a sampled design takes "
         "its registry default)",
     )
     ms_max: PositiveFloat | None = Field(
-        None, description="peak sensitivity bound of the tuned designs (None: registry default)"
+        default=None,
+        description="peak sensitivity bound of the tuned designs (None: registry default)",
     )
 
     def design_settings(self) -> dict[str, Any]:
@@ -185,15 +217,15 @@ class ControllerSpec(_Spec):
         if self.design is None:
             return {}
         entry = design_entry(self.design)
-        given = {"period_s": self.period_s, "ms_max": self.ms_max}
+        given = {"period_s": self.period_s, "ms_max": self.ms_max, **self.mpc.model_dump()}
         return {k: given[k] if given.get(k) is not None else v for k, v in entry.defaults.items()}
 
 
 class ReferenceSpec(_Spec):
     """Header height set point above the ground, m; a step from ``height_m`` to ``step_to_m``."""
 
-    height_m: float = Field(0.2, ge=-1, le=5)
-    step_to_m: float | None = Field(None, ge=-1, le=5)
+    height_m: float = Field(default=0.2, ge=-1, le=5)
+    step_to_m: float | None = Field(default=None, ge=-1, le=5)
     step_at_s: NonNegFloat = 1.0
 
 
@@ -205,11 +237,11 @@ class BlocksTerrain(_Spec):
     """Trapezoidal test blocks (Figs. 13-15); geometry chosen, the paper gives none."""
 
     kind: Literal["blocks"]
-    height_m: float = Field(0.2, gt=-2, lt=2)
+    height_m: float = Field(default=0.2, gt=-2, lt=2)
     ramp_length_m: PositiveFloat = 1.0
     top_length_m: NonNegFloat = 2.0
     spacing_m: PositiveFloat = 10.0
-    count: int = Field(3, ge=1)
+    count: int = Field(default=3, ge=1)
     start_m: float = 5.0
 
 
@@ -248,7 +280,7 @@ class IsoTerrain(_Spec):
     kind: Literal["iso8608"]
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
     length_m: PositiveFloat = 500.0
-    seed: int = Field(0, ge=0)
+    seed: int = Field(default=0, ge=0)
     dx_m: PositiveFloat = 0.05
 
 
@@ -260,7 +292,7 @@ class CsvTerrain(_Spec):
     distance_unit: str | None = None
     elevation_unit: str | None = None
     beyond_end: Literal["error", "hold"] = Field(
-        "error",
+        default="error",
         description="a run whose header would pass the profile's last distance is an error, "
         "or 'hold': the last elevation is held beyond it",
     )
@@ -284,7 +316,7 @@ class TravelSpec(_Spec):
 
     speed_m_s: NonNegFloat = 1.0
     header_only: bool = Field(
-        True,
+        default=True,
         description="tires on level ground, only the header follows the terrain (the block test)",
     )
     header_lead_m: NonNegFloat = 3.0
@@ -296,9 +328,39 @@ class SineSweepSpec(_Spec):
 
     frequencies_hz: list[PositiveFloat] = Field(min_length=1)
     amplitude_m: PositiveFloat = 0.01
-    settle_cycles: int = Field(4, ge=1)
-    measure_cycles: int = Field(6, ge=1)
+    settle_cycles: int = Field(default=4, ge=1)
+    measure_cycles: int = Field(default=6, ge=1)
     settle_min_s: NonNegFloat = 20.0
+
+
+class CropSpec(_Spec):
+    """Standing crop over the ground (:class:`hhc.terrain.crop.CropLayer`, its defaults), seeded."""
+
+    mean_height_m: float = Field(default=_default(CropLayer, "mean_height_m"), ge=0, le=5)
+    height_std_m: NonNegFloat = _default(CropLayer, "height_std_m")
+    correlation_m: PositiveFloat = _default(CropLayer, "correlation_m")
+    ground_return_share: float = Field(
+        default=_default(CropLayer, "ground_return_share"), ge=0, le=1
+    )
+    density_gain: NonNegFloat = _default(CropLayer, "density_gain")
+    min_ground_return_share: float = Field(
+        default=_default(CropLayer, "min_ground_return_share"), ge=0, le=1
+    )
+    stubble_height_m: NonNegFloat = _default(CropLayer, "stubble_height_m")
+    stubble_share: float = Field(default=_default(CropLayer, "stubble_share"), ge=0, le=1)
+    seed: int = Field(default=0, ge=0)
+
+
+class VibrationSpec(_Spec):
+    """Vibration at the header accelerometer (:class:`hhc.controllers.vibration.HeaderVibration`,
+    its defaults)."""
+
+    knife_frequency_hz: PositiveFloat = _default(HeaderVibration, "knife_frequency_hz")
+    knife_accel_m_s2: NonNegFloat = _default(HeaderVibration, "knife_accel_m_s2")
+    second_harmonic: NonNegFloat = _default(HeaderVibration, "second_harmonic")
+    wander_share: NonNegFloat = _default(HeaderVibration, "wander_share")
+    broadband_rms_m_s2: NonNegFloat = _default(HeaderVibration, "broadband_rms_m_s2")
+    seed: int = Field(default=0, ge=0)
 
 
 class ScenarioCase(_Spec):
@@ -324,7 +386,7 @@ class Scenario(_Spec):
     description: str = ""
     experiment: Literal["time", "sine-sweep"] = "time"
     duration_s: PositiveFloat = Field(
-        60.0,
+        default=60.0,
         description='run length, s; "profile" in the file: drive a CSV terrain to its end '
         "(last distance - travel.start_m) / travel.speed_m_s",
     )
@@ -339,6 +401,8 @@ class Scenario(_Spec):
     terrain: TerrainSpec = FlatTerrain()
     travel: TravelSpec = TravelSpec()
     sweep: SineSweepSpec | None = None
+    crop: CropSpec | None = None
+    vibration: VibrationSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
 
     def case_spec(
@@ -373,56 +437,6 @@ class Scenario(_Spec):
             data = apply_overrides(apply_overrides(base, case.set, label), overrides or {}, label)
             out.append((case.name, parse_scenario(data, label)))
         return out
-
-
-_EXPECTED = {
-    "greater_than": lambda c: f"a number > {c['gt']}",
-    "greater_than_equal": lambda c: f"a number >= {c['ge']}",
-    "less_than": lambda c: f"a number < {c['lt']}",
-    "less_than_equal": lambda c: f"a number <= {c['le']}",
-    "finite_number": lambda c: "a finite number",
-    "float_type": lambda c: "a number",
-    "float_parsing": lambda c: "a number",
-    "int_type": lambda c: "a whole number",
-    "int_parsing": lambda c: "a whole number",
-    "int_from_float": lambda c: "a whole number",
-    "bool_type": lambda c: "true or false",
-    "bool_parsing": lambda c: "true or false",
-    "string_type": lambda c: "a string",
-    "literal_error": lambda c: f"one of {c['expected']}",
-    "value_error": lambda c: str(c.get("error", "a valid value")),
-    "union_tag_invalid": lambda c: f"one of {c['expected_tags']}",
-    "missing": lambda c: "a value (the key is required)",
-    "too_short": lambda c: f"at least {c.get('min_length', 1)} entries",
-    "list_type": lambda c: "a list",
-    "dict_type": lambda c: "a table",
-    "model_type": lambda c: "a table",
-}
-
-_UNITS = (("_m_s", "m/s"), ("_hz", "Hz"), ("_s", "s"), ("_m", "m"), ("_a", "A"))
-
-
-def _unit(key: str) -> str:
-    for suffix, unit in _UNITS:
-        if key.endswith(suffix):
-            return f" ({unit})"
-    return ""
-
-
-def validation_message(err: ValidationError, source: str) -> str:
-    """One line for the first error: key path, value, what was expected (with unit)."""
-    first = err.errors()[0]
-    loc = [str(p) for p in first["loc"] if not (isinstance(p, str) and p in _TAGS)]
-    key = ".".join(loc) or "<root>"
-    value = first.get("input")
-    shown = repr(value) if not isinstance(value, (dict, list)) else type(value).__name__
-    if first["type"] == "extra_forbidden":
-        return f"{source}: unknown key '{key}' (value {shown}); expected one of the documented keys"
-    expected = _EXPECTED.get(first["type"], lambda c: first["msg"].lower())(first.get("ctx") or {})
-    return f"{source}: key '{key}' = {shown}: expected {expected}{_unit(loc[-1] if loc else '')}"
-
-
-_TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv"}
 
 
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
@@ -474,37 +488,3 @@ def _profile_duration(data: dict[str, Any], source: str) -> float:
     # whole steps that keep the header on the profile (1e-9: 300 m at 3 m/s is 100 s)
     steps = math.floor(length_m / travel.speed_m_s / trial.dt_s + 1e-9)
     return steps * trial.dt_s
-
-
-def parse_override(text: str) -> tuple[str, Any]:
-    """``"key.path=value"`` -> (key path, value); the value is read as TOML (numbers,
-    booleans, quoted strings, arrays), else kept as a bare string."""
-    if "=" not in text:
-        raise InputError(f"--set {text!r}: expected KEY=VALUE, e.g. travel.speed_m_s=2.5")
-    key, raw = (part.strip() for part in text.split("=", 1))
-    if not key:
-        raise InputError(f"--set {text!r}: expected KEY=VALUE with a non-empty key")
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return key, value
-
-
-def apply_overrides(data: dict[str, Any], overrides: dict[str, Any], source: str) -> dict[str, Any]:
-    """A deep copy of ``data`` with each dotted key set; the result is validated later."""
-    out = copy.deepcopy(data)
-    for key, value in overrides.items():
-        node = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            child = node.get(part)
-            if child is None:
-                child = node[part] = {}
-            if not isinstance(child, dict):
-                raise InputError(
-                    f"{source}: key '{key}': '{part}' is a value, not a table; expected a key path into a table"
-                )
-            node = child
-        node[parts[-1]] = value
-    return out

@@ -3,17 +3,26 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from hhc.controllers.commissioning import DelayIdentification, identify_delay
-from hhc.controllers.feedforward import lookahead_series
-from hhc.scenarios.case import COMMISSIONING_SEED_OFFSET, Case
+from hhc.controllers.feedforward import MpcLimits, preview_series
+from hhc.scenarios.case import Case
+from hhc.scenarios.parts import COMMISSIONING_SEED_OFFSET
 from hhc.scenarios.schema import ReferenceSpec
 from hhc.sim import prepare
 from hhc.sim.result import SimulationResult
 
-__all__ = ["commissioning", "feedforward_series", "reference_signal", "run_time"]
+__all__ = [
+    "commissioning",
+    "feedforward_series",
+    "preview_command",
+    "reference_signal",
+    "run_time",
+    "run_time_reported",
+]
 
 
 def reference_signal(r: ReferenceSpec) -> float | Callable[[np.ndarray], np.ndarray]:
@@ -41,11 +50,19 @@ def commissioning(case: Case) -> DelayIdentification:
 
 
 def feedforward_series(case: Case) -> np.ndarray | None:
-    """The look-ahead command of a ``lookahead-*`` design over the run (m/s), or None.
+    """The preview command of a ``lookahead-*`` or ``mpc-preview`` design over the run
+    (m/s), or None (:func:`preview_command`)."""
+    cmd = preview_command(case)
+    return None if cmd is None else cmd[0]
+
+
+def preview_command(case: Case) -> tuple[np.ndarray, dict[str, Any]] | None:
+    """The preview command over the run (m/s) and what it reports, or None.
 
     The lead is the design delay (plus the nominal valve's group delay), or the delay the
     commissioning test identified on this machine (``preview.identify_delay``). On the
     nonlinear machine with the tires on the ground the body's motion is cancelled too.
+    See :func:`hhc.controllers.feedforward.preview_series` for the report.
     """
     design = case.design
     if design is None or design.preview is None or case.terrain is None:
@@ -64,9 +81,35 @@ def feedforward_series(case: Case) -> np.ndarray | None:
     tires = None
     if case.plant.kind == "nonlinear" and not case.travel.header_only:
         tires = case.basis.tire_paths
-    return lookahead_series(
-        design, case.terrain, case.travel, t, case.basis.tf, delay, hedge, tires
+    limits = None
+    if design.mpc is not None:
+        from hhc.analysis.equilibrium import equilibrium
+
+        m = case.basis.machine
+        l_c0 = equilibrium(case.basis.plant.height_m, m).l_c_m
+        limits = MpcLimits(
+            design.mpc.period_s,
+            case.actuator.velocity_limit_m_s,
+            (m.l_c_min_m - l_c0, m.l_c_max_m - l_c0),
+        )
+    return preview_series(
+        design, case.terrain, case.travel, t, case.basis.tf, delay, hedge, tires, limits
     )
+
+
+def run_time_reported(case: Case) -> tuple[SimulationResult, dict[str, Any] | None]:
+    """:func:`run_time` and the preview command's report (None without a preview)."""
+    loop = prepare(case.sim_plant, case.controller, case.actuator, case.sensor, case.step)
+    cmd = preview_command(case)
+    result = loop.run(
+        reference_signal(case.spec.reference),
+        case.terrain,
+        case.travel,
+        seed=case.seed,
+        band_m=case.band_m,
+        feedforward_m_s=None if cmd is None else cmd[0],
+    )
+    return result, None if cmd is None else cmd[1]
 
 
 def run_time(case: Case) -> SimulationResult:
@@ -81,12 +124,4 @@ def run_time(case: Case) -> SimulationResult:
     >>> result.diverged, round(float(result.h_m[-1]), 2)
     (False, 0.74)
     """
-    loop = prepare(case.sim_plant, case.controller, case.actuator, case.sensor, case.step)
-    return loop.run(
-        reference_signal(case.spec.reference),
-        case.terrain,
-        case.travel,
-        seed=case.seed,
-        band_m=case.band_m,
-        feedforward_m_s=feedforward_series(case),
-    )
+    return run_time_reported(case)[0]
