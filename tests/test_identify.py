@@ -75,10 +75,9 @@ def case(request, tmp_path_factory):
     return machine, result, compare_with_truth(result, machine, design.height_set_m), tmp
 
 
-def _cancelling(result, i, kind):
-    """Is mode i of ``kind`` part of a pair the identification flags as nearly cancelling?"""
-    m = sorted(result.to_dict()[kind], key=lambda x: x["wn_hz"])[i]
-    return any(f"{m['wn_hz']:.3f} Hz" in w and "nearly cancel" in w for w in result.warnings)
+def _cancelling(result, wn_hz):
+    """Does the identification flag the found mode at ``wn_hz`` as nearly cancelling?"""
+    return any(f"{wn_hz:.3f} Hz" in w and "nearly cancel" in w for w in result.warnings)
 
 
 def test_valve_delay_and_dead_band(case):
@@ -92,26 +91,77 @@ def test_valve_delay_and_dead_band(case):
 
 
 def test_poles_and_zeros(case):
-    """Poles within 4 % / 0.04, zeros within 5 % / 0.05 of the linearization.
+    """Poles within 4 % / 0.04, zeros within 5 % / 0.05 of the linearization, for every
+    pair the test can resolve: its Cramer-Rao bound at the truth (2 sigma) is inside the
+    tolerance.
 
     NOT the full acceptance: in these machines (and in the paper's) the faster pole pair and
-    a zero pair lie under 1 % apart and nearly cancel (a 3 % ripple in |sP|). With 4 mm
-    noise the test does not resolve that pair's damping to 0.04; the identification flags
-    it with a warning and only the flag is checked for it here (see the README)."""
+    a zero pair lie under 1 % apart and nearly cancel. For machine A the bound of the default
+    test is 7.5 % in frequency and 0.073 in damping (1 sigma): no estimator meets the tolerance
+    there from this test. Such a pair must be flagged by the identification, and its error
+    must stay within 3 sigma of the bound (an error beyond it would be a bias, not the
+    information limit). See the README."""
     _, result, err, _ = case
-    d = result.to_dict()
-    true = err["true"]
+    _check_modes(result, err)
+
+
+def _check_modes(result, err):
     for kind, f_tol, z_tol in (("poles", 0.04, 0.04), ("zeros", 0.05, 0.05)):
-        found = sorted(d[kind], key=lambda m: m["wn_hz"])
-        ref = sorted(true[kind], key=lambda m: m["wn_hz"])
-        for i, (m, t) in enumerate(zip(found, ref, strict=True)):
-            if _cancelling(result, i, kind):
-                assert abs(m["wn_hz"] / t["wn_hz"] - 1) < 0.10, (kind, m, t)
-                continue
-            assert abs(m["wn_hz"] / t["wn_hz"] - 1) < f_tol, (kind, m, t)
-            assert abs(m["zeta"] - t["zeta"]) < z_tol, (kind, m, t)
-    assert sum(_cancelling(result, i, "poles") for i in range(2)) <= 1
+        for m, bound in zip(err[kind], err["crb"][kind], strict=True):
+            if 2 * bound["wn_rel_sd"] < f_tol and 2 * bound["zeta_sd"] < z_tol:
+                assert m["wn_rel"] < f_tol, (kind, m, bound)
+                assert m["zeta_abs"] < z_tol, (kind, m, bound)
+            else:
+                assert _cancelling(result, m["found_wn_hz"]), (kind, m, bound)
+                assert m["wn_rel"] < 3 * bound["wn_rel_sd"], (kind, m, bound)
+                assert m["zeta_abs"] < 3 * bound["zeta_sd"], (kind, m, bound)
+    # only the nearly cancelling pair is information-limited; the other pair is resolved
+    slow = err["crb"]["poles"][0]
+    assert 2 * slow["wn_rel_sd"] < 0.04 and 2 * slow["zeta_sd"] < 0.04
+    d, true = result.to_dict(), err["true"]
     assert abs(d["hf_gain"] / true["hf_gain"] - 1) < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "seed"), [("A", 0), ("A", 1), ("A", 2), ("B", 0), ("B", 1)])
+def test_poles_and_zeros_other_seeds(name, seed, tmp_path):
+    """The same check on more noise seeds (machine A's fast pair misses by 5-20 % over
+    them, always within 3 sigma of its Cramer-Rao bound)."""
+    machine = MACHINE_A if name == "A" else MACHINE_B
+    p, c, design = _logs(machine, tmp_path, seed)
+    result = identify(p, c)
+    err = compare_with_truth(result, machine, design.height_set_m)
+    _check_modes(result, err)
+    assert err["bandwidth_rel"] < 0.10 and err["ms_rel"] < 0.10
+
+
+def test_cramer_rao_matches_the_spread_of_fits():
+    """The bound (J^T J)^-1 at the truth against the spread of 40 least-squares fits to
+    synthetic frequency responses with complex Gaussian noise of the stated std."""
+    from scipy import optimize
+
+    from hhc.identify.plant import FrequencyResponse, _model, _residuals, cramer_rao
+
+    theta = np.array([3.7, 1.5, 0.08, 2.2, 0.11, 1.97, 0.10, 2.3, 0.12, 0.005])
+    f = np.arange(1, 81) / 20.0
+    g0 = _model(theta, f)
+    std = 0.01 * np.abs(g0) + 0.01
+    rng = np.random.default_rng(5)
+
+    def frf(g):
+        z = np.ones(f.size)
+        return FrequencyResponse(f, g, std, z, z, 10, 20.0, (), (0, 1), (1, 2))
+
+    sd = np.sqrt(np.diag(cramer_rao(frf(g0), theta)))
+    fits = []
+    for _ in range(40):
+        noise = (
+            std / math.sqrt(2) * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))
+        )
+        fr = frf(g0 + noise)
+        fits.append(optimize.least_squares(lambda th, fr=fr: _residuals(th, fr), theta).x)
+    spread = np.std(np.array(fits), axis=0, ddof=1)
+    assert np.all(spread / sd > 0.6) and np.all(spread / sd < 1.5), spread / sd
 
 
 def test_pi_eq30_bandwidth_and_ms(case):

@@ -40,7 +40,14 @@ from hhc.errors import InputError
 from hhc.identify.logs import TidyLog
 from hhc.identify.valve import Z95
 
-__all__ = ["FrequencyResponse", "PlantFit", "frequency_response", "fit_plant", "BANDS_HZ"]
+__all__ = [
+    "FrequencyResponse",
+    "PlantFit",
+    "frequency_response",
+    "fit_plant",
+    "cramer_rao",
+    "BANDS_HZ",
+]
 
 #: Bands checked for excitation (Hz): below, around and above the modes of Eq. (20).
 BANDS_HZ = ((0.05, 0.3), (0.3, 1.0), (1.0, 1.6), (1.6, 2.5), (2.5, 4.0))
@@ -334,15 +341,14 @@ def _sort_pairs(theta: np.ndarray) -> np.ndarray:
 
 def fit_plant(frf: FrequencyResponse) -> PlantFit:
     """Least-squares fit of the Eq. (20) structure (see the module) to ``frf``."""
-    f, g, sd = frf.frequency_hz, frf.response, frf.std
+    f = frf.frequency_hz
     # Eq. (20)'s structure: two LIGHTLY damped pole pairs and zero pairs (|zeta| <= 0.35);
     # a broad pair would only model noise or the few low-frequency tones
     lo = [-np.inf, 0.05, 0.001, 0.05, 0.001, 0.05, -ZETA_MAX, 0.05, -ZETA_MAX, 0.0]
     hi = [np.inf, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 20.0, ZETA_MAX, 0.2]
 
     def res(th: np.ndarray) -> np.ndarray:
-        r = (_model(th, f) - g) / sd
-        return np.concatenate([r.real, r.imag])
+        return _residuals(th, frf)
 
     starts = []
     for tau in (0.0, 0.01, 0.025, 0.05):
@@ -375,6 +381,32 @@ def fit_plant(frf: FrequencyResponse) -> PlantFit:
     except np.linalg.LinAlgError:
         cov = np.full((theta.size, theta.size), np.inf)
     return PlantFit(theta=theta, cov=cov, chi2_dof=chi2, frf=frf)
+
+
+def _residuals(theta: np.ndarray, frf: FrequencyResponse) -> np.ndarray:
+    """The fit's weighted complex error (real and imaginary parts), each of unit variance:
+    ``frf.std`` is the std of the complex estimate (E|e|^2 = std^2), so its real and
+    imaginary parts each have std / sqrt(2). (Weighting by std alone halved the chi-square
+    and doubled the covariance when it was below 1.)"""
+    r = (_model(theta, frf.frequency_hz) - frf.response) * (math.sqrt(2.0) / frf.std)
+    return np.concatenate([r.real, r.imag])
+
+
+def cramer_rao(frf: FrequencyResponse, theta: np.ndarray) -> np.ndarray:
+    """The Cramer-Rao bound on the covariance of the parameters :data:`_PARAM_NAMES` at
+    ``theta`` (e.g. a known machine's truth) for the noise level of ``frf``: (J^T J)^-1 with
+    J the Jacobian of the weighted residuals (central differences). No unbiased estimate
+    from this frequency response can do better; a fit error many times its square root is a
+    bias, one within it the information limit of the test."""
+    th = np.asarray(theta, dtype=float)
+    step = 1e-6 * np.maximum(np.abs(th), 1e-3)
+    cols = []
+    for i, h in enumerate(step):
+        e = np.zeros_like(th)
+        e[i] = h
+        cols.append((_residuals(th + e, frf) - _residuals(th - e, frf)) / (2 * h))
+    jac = np.column_stack(cols)
+    return np.asarray(np.linalg.inv(jac.T @ jac))
 
 
 def holdout_check(fit: PlantFit, log: TidyLog) -> PlantFit:

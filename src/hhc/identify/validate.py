@@ -14,6 +14,7 @@ The identification sees the logs only, never the machine.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +34,7 @@ __all__ = [
     "simulate_closed_loop_log",
     "truth",
     "compare_with_truth",
+    "truth_cramer_rao",
     "loop_figures",
 ]
 
@@ -272,35 +274,88 @@ def loop_figures(plant: control.TransferFunction, params: MachineParams) -> dict
     }
 
 
+def truth_cramer_rao(result: Any, tr: dict[str, Any]) -> dict[str, list[dict[str, float]]]:
+    """The Cramer-Rao bound of the closed-loop test at the truth: for each true pole and
+    zero pair (ascending in frequency), the 1-sigma bound on the relative frequency error
+    (``wn_rel_sd``) and on the damping (``zeta_sd``), for the noise level the test measured
+    (:func:`hhc.identify.plant.cramer_rao`; the fit's latency is kept, it is no plant
+    parameter). A fit error within about 2 of these is the test's information limit; a
+    larger one is a bias."""
+    from hhc.identify.plant import cramer_rao
+
+    po = sorted(tr["poles"], key=lambda m: m["wn_hz"])
+    ze = sorted(tr["zeros"], key=lambda m: m["wn_hz"])
+    if len(po) != 2 or len(ze) != 2:
+        return {"poles": [], "zeros": []}
+    theta = np.array(
+        [tr["hf_gain"]]
+        + [x for m in po for x in (m["wn_hz"], m["zeta"])]
+        + [x for m in ze for x in (m["wn_hz"], m["zeta"])]
+        + [result.plant.value("latency_s")]
+    )
+    sd = np.sqrt(np.maximum(np.diag(cramer_rao(result.plant.frf, theta)), 0.0))
+    return {
+        kind: [
+            {"wn_rel_sd": float(sd[i] / theta[i]), "zeta_sd": float(sd[i + 1])}
+            for i in (base, base + 2)
+        ]
+        for kind, base in (("poles", 1), ("zeros", 5))
+    }
+
+
 def compare_with_truth(result: Any, machine: KnownMachine, height_m: float) -> dict[str, Any]:
     """Errors of an :class:`~hhc.identify.Identification` against :func:`truth`: relative
-    frequency errors and absolute damping errors of poles and zeros (paired by frequency),
+    frequency errors and absolute damping errors of poles and zeros (each true mode,
+    ascending, with the found one of the likeliest assignment under the bounds), their Cramer-Rao bounds
+    (:func:`truth_cramer_rao`, key ``crb``),
     the effective delay (delay + 2 zeta / omega), k_hydr, dead band and the PI Eq. (30)
     bandwidth and Ms."""
     tr = truth(machine, height_m)
 
-    def pair(found: list[dict[str, float]], true: list[dict[str, float]]) -> list[dict[str, float]]:
-        a = sorted(found, key=lambda m: m["wn_hz"])
+    d = result.to_dict()
+    crb = truth_cramer_rao(result, tr)
+
+    def pair(
+        found: list[dict[str, float]], true: list[dict[str, float]], sd: list[dict[str, float]]
+    ) -> list[dict[str, float]]:
+        # each true mode (ascending) with the found mode of the assignment that is most
+        # likely under the Cramer-Rao bounds: a poorly determined, nearly cancelling pair may
+        # be found on the other side of a resolved mode, and sorting both lists would then
+        # pair it wrongly
         b = sorted(true, key=lambda m: m["wn_hz"])
-        if len(a) != len(b):
+        if len(found) != len(b):
             return [{"wn_rel": math.inf, "zeta_abs": math.inf}]
+        w = [(q["wn_rel_sd"], q["zeta_sd"]) for q in sd] if len(sd) == len(b) else [(1, 1)] * len(b)
+
+        def cost(p: tuple[dict[str, float], ...]) -> float:
+            return sum(
+                (math.log(x["wn_hz"] / y["wn_hz"]) / sf) ** 2 + ((x["zeta"] - y["zeta"]) / sz) ** 2
+                for x, y, (sf, sz) in zip(p, b, w, strict=True)
+            )
+
+        a = min(itertools.permutations(found), key=cost)
         return [
-            {"wn_rel": abs(x["wn_hz"] / y["wn_hz"] - 1), "zeta_abs": abs(x["zeta"] - y["zeta"])}
+            {
+                "wn_rel": abs(x["wn_hz"] / y["wn_hz"] - 1),
+                "zeta_abs": abs(x["zeta"] - y["zeta"]),
+                "found_wn_hz": x["wn_hz"],
+                "found_zeta": x["zeta"],
+            }
             for x, y in zip(a, b, strict=True)
         ]
 
-    d = result.to_dict()
     ident_params = result.machine()
     true_loop = loop_figures(tr["plant"], tr["params"])
     found_loop = loop_figures(result.plant_tf(), ident_params)
     return {
-        "poles": pair(d["poles"], tr["poles"]),
-        "zeros": pair(d["zeros"], tr["zeros"]),
+        "poles": pair(d["poles"], tr["poles"], crb["poles"]),
+        "zeros": pair(d["zeros"], tr["zeros"], crb["zeros"]),
         "effective_delay_abs_s": abs(result.effective_delay_s - tr["effective_delay_s"]),
         "k_hydr_rel": abs(d["k_hydr"] / tr["k_hydr"] - 1),
         "deadband_abs": abs(d["deadband"] - tr["deadband"]),
         "bandwidth_rel": abs(found_loop["bandwidth_hz"] / true_loop["bandwidth_hz"] - 1),
         "ms_rel": abs(found_loop["ms"] / true_loop["ms"] - 1),
+        "crb": crb,
         "true": {k: v for k, v in tr.items() if k not in ("plant", "params")},
         "true_loop": true_loop,
         "found_loop": found_loop,
