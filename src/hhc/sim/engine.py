@@ -50,7 +50,7 @@ from hhc.sim.plant import (
     LinearPlant,
     NonlinearPlant,
     actuated,
-    for_simulation,
+    as_plant,
     pack,
     pack_nonlinear,
 )
@@ -64,26 +64,6 @@ Reference = float | np.ndarray | Callable[[np.ndarray], np.ndarray]
 
 
 Plant = LinearPlant | NonlinearPlant
-_PLANT_NAMES = (
-    "'published', 'linearized', 'nonlinear', a LinearPlant, a NonlinearPlant or a linear system"
-)
-
-
-def as_plant(plant: Plant | control.LTI | str) -> Plant:
-    """A plant kind of the factory (:func:`hhc.models.plants.make_plant`: ``"published"``,
-    ``"linearized"``, ``"nonlinear"`` of the default machine at its set point, ...), a
-    python-control system, or a plant, packed for the kernel."""
-    if isinstance(plant, (LinearPlant, NonlinearPlant)):
-        return plant
-    if isinstance(plant, str):
-        from hhc.models.plants import PLANT_KINDS, make_plant
-
-        if plant not in PLANT_KINDS:
-            raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
-        return for_simulation(make_plant(plant, warn=False))
-    if isinstance(plant, control.LTI):
-        return LinearPlant.from_control(plant)
-    raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
 
 
 @dataclass(frozen=True, eq=False)

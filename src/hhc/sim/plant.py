@@ -55,6 +55,7 @@ __all__ = [
     "discretize",
     "pack",
     "for_simulation",
+    "as_plant",
 ]
 
 #: Kernel plant kinds: linear with exact ZOH steps, linear with RK4 steps
@@ -423,3 +424,27 @@ def for_simulation(model: PlantModel) -> LinearPlant | NonlinearPlant:
     if model.kind == "nonlinear":
         return NonlinearPlant(model.machine, height_m=model.height_m)
     return LinearPlant.from_control(model.tf, name=model.label)
+
+
+_PLANT_NAMES = (
+    "'published', 'linearized', 'nonlinear', a LinearPlant, a NonlinearPlant or a linear system"
+)
+
+
+def as_plant(
+    plant: LinearPlant | NonlinearPlant | control.LTI | str,
+) -> LinearPlant | NonlinearPlant:
+    """A plant kind of the factory (:func:`hhc.models.plants.make_plant`: ``"published"``,
+    ``"linearized"``, ``"nonlinear"`` of the default machine at its set point, ...), a
+    python-control system, or a plant, packed for the kernel."""
+    if isinstance(plant, (LinearPlant, NonlinearPlant)):
+        return plant
+    if isinstance(plant, str):
+        from hhc.models.plants import PLANT_KINDS, make_plant
+
+        if plant not in PLANT_KINDS:
+            raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
+        return for_simulation(make_plant(plant, warn=False))
+    if isinstance(plant, control.LTI):
+        return LinearPlant.from_control(plant)
+    raise InputError(f"plant = {plant!r}: expected {_PLANT_NAMES}")
