@@ -18,7 +18,8 @@ definition (``bandwidth_hz`` in hhc); the tuning maximises that same bandwidth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import inspect
+from dataclasses import dataclass, field
 
 import control
 import numpy as np
@@ -51,6 +52,8 @@ class BindingLimit:
     no_delay_hz: float
     damped_zeros_hz: dict[float, float]
     no_delay_damped_zeros_hz: dict[float, float]
+    #: the peak-sensitivity bound the PI was tuned under (tune_pid's)
+    ms_max: float = field(default_factory=lambda: _TUNE_MS_MAX)
 
     @property
     def delay_gain(self) -> float:
@@ -80,7 +83,7 @@ class BindingLimit:
         )
         text = (
             f"The binding limit for this machine is {head}. A PI tuned for the widest band under "
-            f"Ms <= 2 reaches {self.bandwidth_hz:.3f} Hz (|S| = 0 dB) with the {self.delay_s:g} s delay. "
+            f"Ms <= {self.ms_max:g} reaches {self.bandwidth_hz:.3f} Hz (|S| = 0 dB) with the {self.delay_s:g} s delay. "
             f"Without the delay it would reach {self.no_delay_hz:.3f} Hz ({self.delay_gain:.2f}x); "
             f"with the delay kept, damping the zeros (best: damping ratio {z:g}) gives at most "
             f"{self.damped_zeros_hz[z]:.3f} Hz ({self.zeros_gain:.2f}x)."
@@ -104,6 +107,10 @@ class BindingLimit:
             },
             "statement": self.statement(),
         }
+
+
+#: The bound of :func:`hhc.analysis.tuning.tune_pid` the binding analysis tunes under.
+_TUNE_MS_MAX: float = inspect.signature(tune_pid).parameters["ms_max"].default
 
 
 def _tuned_bandwidth_hz(plant: control.TransferFunction, delay_s: float) -> float:
