@@ -4,8 +4,8 @@ The logs come from hhc's nonlinear simulator (Eqs. 1-16 with the Eq. 22 valve, a
 and an exact delay that is not a multiple of the 10 ms log period), recorded with 4 mm
 height noise, a 20 Hz height sensor holding its readings, a 100 Hz logger with time-stamp
 jitter, a height offset and quantised readings. The truth is the machine's own
-linearization at the test height (:func:`hhc.identify.validate.truth`). Tolerances are those
-of the issue's acceptance.
+linearization at the test height (:func:`hhc.identify.validate.truth`). Each tolerance is stated
+where it is checked.
 """
 
 import json
@@ -180,6 +180,7 @@ def test_fit_on_held_back_data(case):
     assert 0 < d["fit_pulse"] < 0.05
 
 
+@pytest.mark.slow  # identify, then limits and report on the identified machine
 def test_cli_identify_then_limits_and_report_keys(case, capsys):
     machine, _, _, tmp = case
     out = tmp / "id"
@@ -358,20 +359,25 @@ def _bad_logs(tmp):
     return paths
 
 
-def test_bad_logs_one_line_exit_2(tmp_path):
+def test_bad_logs_one_line_exit_2(tmp_path, capsys):
+    # every bad log in this process (an uncaught exception fails the test), and the first
+    # also in a fresh interpreter for the real exit status and streams
     paths = _bad_logs(tmp_path)
     good = tmp_path / "good.csv"
     good.write_text(GOOD, encoding="utf-8")
     assert len(paths) >= 10
-    for name, path in paths.items():
+    for i, (name, path) in enumerate(paths.items()):
         out = tmp_path / f"out-{name}"
-        r = cli_subprocess(
-            "identify", "--pulse", str(path), "--closed-loop", str(good), "--out", str(out)
-        )
-        assert r.returncode == 2, (name, r.stderr)
-        assert len(r.stderr.strip().splitlines()) == 1, (name, r.stderr)
-        assert "Traceback" not in r.stderr
-        assert str(path.name) in r.stderr or "pulse log" in r.stderr, (name, r.stderr)
+        args = ("identify", "--pulse", str(path), "--closed-loop", str(good), "--out", str(out))
+        if i == 0:
+            r = cli_subprocess(*args)
+            code, stderr = r.returncode, r.stderr
+        else:
+            code, _, stderr = run(capsys, *args)
+        assert code == 2, (name, stderr)
+        assert len(stderr.strip().splitlines()) == 1, (name, stderr)
+        assert "Traceback" not in stderr
+        assert str(path.name) in stderr or "pulse log" in stderr, (name, stderr)
         assert not (out / "machine.toml").exists()
 
 
@@ -540,6 +546,7 @@ def _write_can(df, path, db):
     writer.stop()
 
 
+@pytest.mark.slow  # writes and reads MDF4 and two CAN formats
 def test_mdf4_and_can_logs(tmp_path, capsys):
     """The same identification from an MDF4 pulse log with a CAN .blf closed-loop log, and
     from a .asc pulse log; DBC-decoded signals carry their units (height in mm)."""

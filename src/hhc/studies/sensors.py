@@ -1,4 +1,4 @@
-"""What the look-ahead's sensors see in a real field (issue 14): the ground each forward
+"""What the look-ahead's sensors see in a real field: the ground each forward
 sensor kind extracts from the crop, and the header vibration the self-measured ground rejects.
 
 :func:`sensor_study` takes a built case (e.g. ``field-iso-c-v3``: crop, dropouts, vibration)
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy import signal
@@ -30,17 +30,17 @@ from hhc.controllers.forward_sensor import FALLBACK_CONFIDENCE, Dropouts, Forwar
 from hhc.controllers.lookahead import SelfMeasuredGround, TerrainSensor
 from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
-from hhc.scenarios.case import (
+from hhc.scenarios.case import Case
+from hhc.scenarios.parts import (
     DROPOUT_SEED_OFFSET,
     SELF_MEASURED_SEED_OFFSET,
     SENSOR_PREVIEW_SEED_OFFSET,
-    Case,
     _crop,
 )
 
 __all__ = ["SensorStudy", "sensor_study"]
 
-KINDS = ("simple", "lidar", "ultrasonic")
+KINDS: tuple[Literal["simple", "lidar", "ultrasonic"], ...] = ("simple", "lidar", "ultrasonic")
 
 
 @dataclass(frozen=True, eq=False)
