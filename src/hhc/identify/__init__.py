@@ -207,15 +207,19 @@ def machine_toml(params: MachineParams) -> str:
 def near_cancellations(plant: PlantFit, within: float = 0.05) -> list[str]:
     """Warnings for pole and zero pairs closer than ``within`` (relative) in frequency: a
     nearly cancelling pair barely shows in the response, so its damping and exact frequency
-    are poorly determined (see their intervals); it also matters little for the loop."""
+    are poorly determined, and the normal interval from the local Jacobian understates that
+    (on the validation machine A the test's Cramer-Rao bound for such a pair is 7.5 % in
+    frequency and 0.07 in damping, 1 sigma, while the local interval can miss the truth; see
+    the README). Such a pair matters little for the loop."""
     out = []
     for p in plant.modes("pole"):
         for z in plant.modes("zero"):
             if abs(p["wn_hz"] / z["wn_hz"] - 1) < within:
                 out.append(
                     f"pole {p['wn_hz']:.3f} Hz and zero {z['wn_hz']:.3f} Hz nearly cancel: their "
-                    f"damping ({p['zeta']:.3f}, {z['zeta']:.3f}) is poorly determined; see the "
-                    "intervals"
+                    f"frequency and damping ({p['zeta']:.3f}, {z['zeta']:.3f}) are poorly "
+                    "determined, possibly worse than their intervals say (a test's information limit: "
+                    "more stroke near them or a longer test resolves them)"
                 )
     return out
 
