@@ -165,3 +165,21 @@ def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request)
             )
         )
     assert lossy["max_command_step_m_s"] <= clean["max_command_step_m_s"]
+
+
+def _worst_rms(version, design, n=10):
+    from hhc.studies.robustness import robustness_study
+
+    spec, src = load_scenario(f"field-iso-c-v{version}")
+    return robustness_study(spec, src, {"controller.design": design}, n=n, seed=0).worst_rms_error_m
+
+
+@pytest.mark.slow
+def test_realistic_field_best_preview_worst_case_is_three_times_better_than_pi():
+    # issue 14 acceptance: the realistic field (v4: crop, lidar with dropouts, vibration) at
+    # 2.5 m/s over the 10 seeded perturbations of `hhc compare`: the best look-ahead or MPC
+    # design's worst RMS error is at most a third of PI Eq. (30)'s (measured: look-ahead
+    # 0.91 vs 2.85 cm, 3.1x; v3, with the bare-ground crossover of 0.1 Hz, misses: 2.8x)
+    pi = _worst_rms(4, "pi-eq30")
+    best = min(_worst_rms(4, d) for d in ("lookahead-sensor", "mpc-preview"))
+    assert best <= pi / 3.0

@@ -16,8 +16,8 @@ from hhc.cli.common import JsonOption, _print_json, console
 def sensors(
     scenario: Annotated[
         str,
-        typer.Argument(help="A shipped scenario (e.g. field-iso-c-v3) or a TOML file."),
-    ] = "field-iso-c-v3",
+        typer.Argument(help="A shipped scenario (e.g. field-iso-c-v4) or a TOML file."),
+    ] = "field-iso-c-v4",
     set_: Annotated[
         list[str] | None,
         typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable."),
