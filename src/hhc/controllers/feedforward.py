@@ -16,6 +16,7 @@ preview MPC of :mod:`hhc.controllers.mpc` instead of the inverse
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -181,6 +182,16 @@ def _body_motion(
     return body_at
 
 
+def _sensor_reach_s(preview: Any, speed_m_s: float) -> float:
+    """How far ahead (s) a forward sensor's estimate is known: its lead less the half
+    window it must have read past (a map: unlimited)."""
+    lead = getattr(preview, "lead_m", None)
+    if lead is None or speed_m_s <= 0:
+        return math.inf
+    half = 0.5 * float(getattr(preview, "window_m", 0.0) or 0.0)
+    return max(lead - half, 0.0) / speed_m_s
+
+
 def _mpc_series(
     design: Design,
     settings: MpcSettings,
@@ -198,6 +209,12 @@ def _mpc_series(
     dt = float(t[1] - t[0])
     every = max(1, round(limits.period_s / dt))
     period = every * dt
+    # the horizon beyond the delay reaches no further than the sensor has seen: beyond it
+    # the targets are only the newest reading held, which would pull the plan
+    reach_s = _sensor_reach_s(design.preview, travel.speed_m_s) - delay_s
+    if reach_s < settings.preview_s:
+        settings = dataclasses.replace(settings, preview_s=max(settings.step_s, reach_s))
+    info["mpc_preview_s"] = settings.preview_s
     mpc = PreviewMpc(
         design_tf,
         delay_s,
