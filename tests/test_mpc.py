@@ -89,6 +89,7 @@ def _blocks(design, limit):
     return run_scenario(spec, src, overrides=o, only="case3-combine-delay").cases[0].summary()
 
 
+@pytest.mark.slow  # three nonlinear block runs, one with a QP per controller sample
 def test_mpc_beats_the_lookahead_by_1_3x_where_the_velocity_limit_binds():
     # paper-blocks case 3 (nonlinear combine, 0.3 s delay) with the
     # cylinder velocity limited to 0.03 m/s: mpc-preview's RMS error >= 1.3x lower than the
@@ -102,6 +103,7 @@ def test_mpc_beats_the_lookahead_by_1_3x_where_the_velocity_limit_binds():
     assert math.isfinite(mpc["mpc_solve_max_s"])
 
 
+@pytest.mark.slow  # the three paper-blocks cases with a QP per controller sample
 def test_simulate_takes_the_design_name_from_the_command_line(capsys):
     code, out, err = run(
         capsys,
