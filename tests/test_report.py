@@ -121,6 +121,7 @@ def test_report_files_and_sections(report):
     assert "The binding limit for this machine is the transport delay" in html
 
 
+@pytest.mark.slow  # runs limits, simulate, compare and sweep again to compare cell by cell
 def test_report_numbers_equal_the_commands_json(report, capsys, tmp_path):
     """Every number in the report comes from the code paths of hhc limits,
     hhc simulate, hhc compare and hhc sweep; checked cell by cell against their --json."""
@@ -299,3 +300,14 @@ def test_report_renders_in_headless_chromium(report):
         assert path.stat().st_size > 50_000
     finally:
         driver.quit()
+
+
+def test_report_starts_with_its_provenance(report):
+    from hhc import __version__
+
+    html = (report / "report.html").read_text(encoding="utf-8")
+    assert html.index("id='provenance'") < html.index("id='binding'")
+    data = json.loads((report / "report.json").read_text(encoding="utf-8"))["provenance"]
+    assert data["hhc_version"] == __version__ and f"hhc {__version__}" in html
+    assert data["command"].startswith("hhc report --out ") and data["machine_file"] is None
+    assert "no machine file" in html
