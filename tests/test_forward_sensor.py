@@ -1,4 +1,4 @@
-"""Forward sensors that see crop, lose readings, and the ground extracted from them (issue 14).
+"""Forward sensors that see crop, lose readings, and the ground extracted from them.
 
 Each test states what it checks and its tolerance. The field is the ground of the shipped
 field-iso-c scenario (ISO 8608 class C, seed 8608) at 2.5 m/s."""
@@ -28,7 +28,7 @@ def _rms(sensor, field):
 
 
 def test_lidar_on_a_crop_with_20_percent_ground_returns_is_within_2_cm(field):
-    # issue 14 acceptance: lidar, 20 % ground returns, field-iso-c, 2.5 m/s: RMS of the
+    # lidar, 20 % ground returns, field-iso-c, 2.5 m/s: RMS of the
     # extracted ground against the true ground <= 2 cm (measured 0.4-0.6 cm); three crop
     # seeds, so one lucky crop does not carry it
     for seed in (0, 1, 2):
@@ -138,7 +138,7 @@ def dropout_runs(request):
 
 
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
-    # issue 14 acceptance, lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
+    # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
     # <= 50 % (measured +17 % and +20 %), and the run reports its share of time in fallback
     # (measured 17 % and 12 %: the gaps plus the window refilling after each, where the
@@ -151,7 +151,7 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
 
 
 def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
-    # issue 14 acceptance: no command step (between samples) exceeds the largest step
+    # no command step (between samples) exceeds the largest step
     # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost
     # smooths the return from a fallback); not by lookahead-sensor (8.34 vs 8.12 mm/s,
     # +2.7 %), marked xfail below
@@ -159,9 +159,27 @@ def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request)
     if design == "lookahead-sensor":
         request.applymarker(
             pytest.mark.xfail(
-                reason="issue 14's strict bound is not met by the look-ahead feedforward: its "
+                reason="the strict bound is not met by the look-ahead feedforward: its "
                 "largest command step with dropouts is 2.7 % above the largest without",
                 strict=False,
             )
         )
     assert lossy["max_command_step_m_s"] <= clean["max_command_step_m_s"]
+
+
+def _worst_rms(version, design, n=10):
+    from hhc.studies.robustness import robustness_study
+
+    spec, src = load_scenario(f"field-iso-c-v{version}")
+    return robustness_study(spec, src, {"controller.design": design}, n=n, seed=0).worst_rms_error_m
+
+
+@pytest.mark.slow
+def test_realistic_field_best_preview_worst_case_is_three_times_better_than_pi():
+    # issue 14 acceptance: the realistic field (v4: crop, lidar with dropouts, vibration) at
+    # 2.5 m/s over the 10 seeded perturbations of `hhc compare`: the best look-ahead or MPC
+    # design's worst RMS error is at most a third of PI Eq. (30)'s (measured: look-ahead
+    # 0.91 vs 2.85 cm, 3.1x; v3, with the bare-ground crossover of 0.1 Hz, misses: 2.8x)
+    pi = _worst_rms(4, "pi-eq30")
+    best = min(_worst_rms(4, d) for d in ("lookahead-sensor", "mpc-preview"))
+    assert best <= pi / 3.0
