@@ -59,8 +59,8 @@ def test_a_diverging_run_leaves_the_previous_output_unchanged(good_run, tmp_path
         "simulate", "paper-step", "--set", "controller.kp_m_s_per_m=1e308", "--out", str(good_run)
     )
     _one_line_error(res, status=1)
-    assert "DIVERGED at" in res.stderr and "keeps its previous files" in res.stderr
-    assert "DIVERGED at" in res.stdout and "nan" not in res.stdout.lower()
+    assert "DIVERGED" in res.stderr and "keeps its previous files" in res.stderr
+    assert "DIVERGED" in res.stdout and "nan" not in res.stdout.lower()
     assert _snapshot(good_run) == before
 
 
@@ -77,7 +77,10 @@ def test_the_diverged_run_is_json_with_null_not_inf():
     res = _hhc("simulate", "paper-blocks", "--set", "controller.kp_m_s_per_m=1e308", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
-    assert all(c["diverged"] and c["diverged_at_s"] is not None for c in data["cases"])
+    assert all(c["diverged"] for c in data["cases"])
+    # where the engine stopped the run it says when (a run whose height stayed bounded while
+    # its command overflowed is flagged from its non-finite numbers, without a time)
+    assert any(c["diverged_at_s"] is not None for c in data["cases"])
     assert "Infinity" not in res.stdout and "NaN" not in res.stdout
 
 
