@@ -18,10 +18,10 @@ __all__ = ["plot_traces", "plot_error_distribution", "plot_speed_error", "write_
 
 
 def _where(cmp: Comparison) -> str:
-    """ "scenario, case", or the scenario alone when its one case carries its name."""
-    return (
-        cmp.scenario.name if cmp.case == cmp.scenario.name else f"{cmp.scenario.name}, {cmp.case}"
-    )
+    """ "scenario vN, case", or the scenario alone when its one case carries its name (the
+    version tells the idealised and the realistic field apart)."""
+    name = f"{cmp.scenario.name} v{cmp.scenario.version}"
+    return name if cmp.case == cmp.scenario.name else f"{name}, {cmp.case}"
 
 
 def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:

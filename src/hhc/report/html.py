@@ -266,7 +266,12 @@ def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Pa
             )
         out += f"<h3>{html.escape(name)} v{cmp['version']}, {html.escape(cmp['case'])}: budget {html.escape(cmp['budget'])}</h3>"
         out += _table(
-            f"compare-{name}",
+            # two versions of one scenario (the idealised and the realistic field) side by
+            # side: the version tells their tables apart
+            f"compare-{name}"
+            + (
+                f"-v{cmp['version']}" if sum(c["scenario"] == name for c in comparisons) > 1 else ""
+            ),
             [
                 "controller",
                 "BW (Hz)",
