@@ -290,8 +290,8 @@ class ControllerConfig:
     def from_statespace(cls, sys: object, name: str | None = None) -> ControllerConfig:
         """Kind "lti" from a discrete python-control ``StateSpace`` (inputs e[, w_abs]; output m/s).
 
-        Its ``dt`` (a number > 0) is the controller period; ``prepare`` checks that it is
-        an integer multiple of the integration step. ``name`` defaults to the system's.
+        Its ``dt`` (a number > 0) is the controller period (sampled at its own times,
+        independent of the integration step). ``name`` defaults to the system's.
         """
         import control
 
