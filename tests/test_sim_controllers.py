@@ -338,3 +338,33 @@ def test_bad_lti_settings_and_feedforward_are_refused():
         _one_line(info)
     with pytest.raises(InputError, match="feedforwards"):
         loop.run_batch([None, None], feedforwards=[np.zeros(n)])
+
+
+def test_lti_anti_windup_gain_feeds_the_applied_command_back():
+    """An lti controller (a PI written as x+ = x + Ts e, u = ki x + kp e) under a binding
+    0.01 m/s velocity limit: without ``lti_anti_windup`` its state winds up (large
+    overshoot, as the PI without anti-windup); with the back-calculation gain
+    L = Ts / (ki Tt) through which the applied command corrects the state, it does not."""
+    ts, kp, ki, tt = 0.01, 0.1482, 0.05, 0.5
+    act = ActuatorConfig(delay_s=0.3, velocity_limit_m_s=0.01)
+    peak = {}
+    for name, gain in (("none", ()), ("aw", (ts / (ki * tt),))):
+        ctrl = ControllerConfig(
+            kind="lti",
+            kp_m_s_per_m=0.0,
+            ki_m_s_per_m_s=0.0,
+            period_s=ts,
+            lti_a=((1.0,),),
+            lti_b=((ts,),),
+            lti_c=((ki,),),
+            lti_d=((kp,),),
+            lti_anti_windup=gain,
+        )
+        res = prepare("published", ctrl, act, step=StepConfig(duration_s=40.0)).run(
+            reference_m=lambda t: 0.3 * (np.asarray(t) >= 1.0)
+        )
+        assert not res.diverged
+        assert np.max(np.abs(res.l_c_dot_m_s)) <= 0.01 + 1e-15
+        peak[name] = res.h_m.max() - 0.3
+    assert peak["none"] > 0.1
+    assert peak["aw"] < 0.03
