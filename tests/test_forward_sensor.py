@@ -137,6 +137,7 @@ def dropout_runs(request):
     return request.param, _field_run(request.param, 0.0), _field_run(request.param, 0.1)
 
 
+@pytest.mark.slow
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
@@ -150,6 +151,7 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     assert lossy["ground_estimate_rms_m"] <= 0.02
 
 
+@pytest.mark.slow
 def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
     # no command step (between samples) exceeds the largest step
     # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost

@@ -90,6 +90,7 @@ def _blocks(design, limit):
 
 
 @pytest.mark.slow  # three nonlinear block runs, one with a QP per controller sample
+@pytest.mark.slow
 def test_mpc_beats_the_lookahead_by_1_3x_where_the_velocity_limit_binds():
     # paper-blocks case 3 (nonlinear combine, 0.3 s delay) with the
     # cylinder velocity limited to 0.03 m/s: mpc-preview's RMS error >= 1.3x lower than the
