@@ -178,7 +178,7 @@ def _worst_rms(version, design, n=10):
 
 @pytest.mark.slow
 def test_realistic_field_best_preview_worst_case_is_three_times_better_than_pi():
-    # issue 14 acceptance: the realistic field (v4: crop, lidar with dropouts, vibration) at
+    # the realistic field (v4: crop, lidar with dropouts, vibration) at
     # 2.5 m/s over the 10 seeded perturbations of `hhc compare`: the best look-ahead or MPC
     # design's worst RMS error is at most a third of PI Eq. (30)'s (measured: look-ahead
     # 0.91 vs 2.85 cm, 3.1x; v3, with the bare-ground crossover of 0.1 Hz, misses: 2.8x)

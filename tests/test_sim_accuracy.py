@@ -1,4 +1,4 @@
-"""The engine's accuracy against the continuous-time loop (issue 11).
+"""The engine's accuracy against the continuous-time loop.
 
 The reference (:mod:`hhc.sim.reference`) solves the delay-differential loop by the method
 of steps with ``solve_ivp`` (DOP853, rtol 1e-12), restarted at every corner of the
@@ -80,7 +80,7 @@ def test_reference_is_converged(continuous_reference):
 
 
 def test_continuous_controller_converges_at_fourth_order(continuous_reference):
-    """Issue 11: order >= 3.5 between dt = 2 ms and 1 ms (4 ms -> 2 ms too), delay 0.2837 s."""
+    """Order >= 3.5 between dt = 2 ms and 1 ms (4 ms -> 2 ms too), delay 0.2837 s."""
     _, h = continuous_reference
     dev = {dt: float(np.max(np.abs(_run(dt) - h))) for dt in (0.004, 0.002, 0.001)}
     order_fine = np.log2(dev[0.002] / dev[0.001])
@@ -90,7 +90,7 @@ def test_continuous_controller_converges_at_fourth_order(continuous_reference):
 
 
 def test_continuous_controller_at_1ms_within_1e7(continuous_reference):
-    """Issue 11: max |dh| <= 1e-7 m at dt = 1 ms with a delay that is not a multiple of dt."""
+    """Max |dh| <= 1e-7 m at dt = 1 ms with a delay that is not a multiple of dt."""
     _, h = continuous_reference
     assert np.max(np.abs(_run(0.001) - h)) <= 1e-7
 
@@ -102,7 +102,7 @@ def test_default_controller_is_continuous(continuous_reference):
 
 @pytest.mark.parametrize("period_s", [0.01, 0.0123])
 def test_sampled_controller_matches_sampled_reference(period_s):
-    """Issue 11: with controller.period_s = 0.01 (and 0.0123, not a multiple of dt) the
+    """With controller.period_s = 0.01 (and 0.0123, not a multiple of dt) the
     engine agrees within 1e-7 m with a reference that samples the controller at that
     period; the step does not change the result (the ECU's period is its own)."""
     _, h = _reference(period_s=period_s)

@@ -368,7 +368,7 @@ def test_to_control_accepts_labels_with_dots():
 
 def test_benchmark_script_runs_a_tiny_version():
     """benchmarks/bench_simulate.py is a script; its cases run on 2 s and report the keys
-    issue 11 asks for, hhc reaching 1e-4 m against the continuous reference."""
+    the speed aims need, hhc reaching 1e-4 m against the continuous reference."""
     import importlib.util
     from pathlib import Path
 

@@ -201,7 +201,8 @@ def _solve(
     else:
         z0 = np.concatenate([[0.0, 0.0], np.asarray(x0, dtype=float), [0.0]])
         nv = 2
-    w_v, zeta_v = loop.valve_omega_rad_s, loop.valve_damping
+    w_v = 0.0 if loop.valve_omega_rad_s is None else loop.valve_omega_rad_s  # used when nv
+    zeta_v = loop.valve_damping
 
     def controller(z: np.ndarray, t: float) -> tuple[float, float, bool, float, float]:
         """(v, e, in_zone, u, saturated) of the continuous controller."""
