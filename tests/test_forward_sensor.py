@@ -137,6 +137,7 @@ def dropout_runs(request):
     return request.param, _field_run(request.param, 0.0), _field_run(request.param, 0.1)
 
 
+@pytest.mark.slow
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
@@ -150,6 +151,7 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     assert lossy["ground_estimate_rms_m"] <= 0.02
 
 
+@pytest.mark.slow
 def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
     # no command step (between samples) exceeds the largest step
     # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost
@@ -176,7 +178,7 @@ def _worst_rms(version, design, n=10):
 
 @pytest.mark.slow
 def test_realistic_field_best_preview_worst_case_is_three_times_better_than_pi():
-    # issue 14 acceptance: the realistic field (v4: crop, lidar with dropouts, vibration) at
+    # the realistic field (v4: crop, lidar with dropouts, vibration) at
     # 2.5 m/s over the 10 seeded perturbations of `hhc compare`: the best look-ahead or MPC
     # design's worst RMS error is at most a third of PI Eq. (30)'s (measured: look-ahead
     # 0.91 vs 2.85 cm, 3.1x; v3, with the bare-ground crossover of 0.1 Hz, misses: 2.8x)
