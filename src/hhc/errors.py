@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["InputError", "check_number"]
+__all__ = ["InputError", "PlantWarning", "check_number"]
 
 
 class InputError(ValueError):
@@ -15,6 +15,11 @@ class InputError(ValueError):
 
     def __init__(self, message: str) -> None:
         super().__init__(" ".join(message.split()))
+
+
+class PlantWarning(UserWarning):
+    """The chosen plant ignores machine keys that the machine changes (defined here, with the
+    errors, so that the CLI can route it without importing the plant factory)."""
 
 
 def check_number(

@@ -14,8 +14,7 @@ import typer
 
 from hhc.cli.app import app
 from hhc.cli.common import refresh_help
-from hhc.errors import InputError
-from hhc.models.plants import PlantWarning
+from hhc.errors import InputError, PlantWarning
 
 __all__ = ["app", "main"]
 

@@ -34,7 +34,7 @@ from typing import Any
 
 import control
 
-from hhc.errors import InputError
+from hhc.errors import InputError, PlantWarning
 from hhc.params.machine import MachineParams
 
 __all__ = [
@@ -55,10 +55,6 @@ ACTUATOR_KEYS = frozenset({"delay_s", "valve_bandwidth_hz", "valve_damping", "k_
 _LABEL_KEYS = frozenset({"name", "description"})
 
 Builder = Callable[[MachineParams, float, Mapping[str, Any]], control.TransferFunction]
-
-
-class PlantWarning(UserWarning):
-    """The chosen plant ignores machine keys that the machine changes."""
 
 
 @dataclass(frozen=True)
