@@ -35,7 +35,7 @@ from hhc.controllers.lqg import lqg_delayed
 from hhc.controllers.mpc import MpcSettings
 from hhc.controllers.pid import PI_EQ30, PID
 from hhc.controllers.registry import design_entry, design_names
-from hhc.controllers.smith import smith_predictor, tune_smith
+from hhc.controllers.smith import smith_anti_windup, smith_predictor, tune_smith
 from hhc.models.delayed import DelayedTF
 
 __all__ = ["DESIGN_NAMES", "Design", "design_controller", "LoopFigures"]
@@ -86,6 +86,23 @@ class Design:
     #: (None: ``filter_s``). The prediction is smooth (the body filters the ground) and,
     #: from the self-measured ground, quiet, so it can be filtered less than the preview.
     body_filter_s: float | None = None
+    #: Anti-windup of a sampled design, on its states (empty: none). ``aw_model``: the
+    #: input column through which the applied (limited) command drives the design's own
+    #: model (the LQG's observer and delay pipe, the Smith predictor's P0 (1 - z^-N));
+    #: ``aw_integrator``: the back-calculation of its integrator, with the integral time
+    #: kp / ki of its PI as the tracking time. :meth:`anti_windup_gain` sums them.
+    aw_model: tuple[float, ...] = ()
+    aw_integrator: tuple[float, ...] = ()
+
+    def anti_windup_gain(self) -> tuple[float, ...]:
+        """The gain L of the engine's ``lti_anti_windup`` (x+ = A x + B y + L (u_applied -
+        u)): ``aw_model + aw_integrator``; empty without anti-windup."""
+        if self.statespace is None or not (self.aw_model or self.aw_integrator):
+            return ()
+        n = self.statespace.nstates
+        model = np.array(self.aw_model or (0.0,) * n, dtype=float)
+        integ = np.array(self.aw_integrator or (0.0,) * n, dtype=float)
+        return tuple(float(v) for v in model + integ)
 
     @property
     def period_s(self) -> float | None:
@@ -238,8 +255,14 @@ def smith_design(
     """Smith predictor around a PI tuned for Ms <= ``ms_max`` on the exact Smith sensitivity."""
     pi = tune_smith(plant, delay_s, ms_max=ms_max)
     sp = smith_predictor(plant, pi, delay_s, period_s)
+    model, integrator = smith_anti_windup(plant, pi, delay_s, period_s)
+    integrator = integrator / (pi.kp / pi.ki)  # tracking time T_t = T_i = kp / ki
     return Design(
-        "smith", f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}", statespace=sp
+        "smith",
+        f"Smith predictor around PI kp {pi.kp:.4g}, ki {pi.ki:.3g}",
+        statespace=sp,
+        aw_model=tuple(float(v) for v in model),
+        aw_integrator=tuple(float(v) for v in integrator),
     )
 
 
@@ -248,7 +271,13 @@ def lqg_design(
 ) -> Design:
     """Sampled LQG on the delay-augmented plant."""
     d = lqg_delayed(plant, delay_s, period_s)
-    return Design("lqg", "sampled LQG, delay-augmented Kalman filter", statespace=d.controller)
+    assert d.B is not None
+    return Design(
+        "lqg",
+        "sampled LQG, delay-augmented Kalman filter",
+        statespace=d.controller,
+        aw_model=tuple(float(v) for v in d.B),
+    )
 
 
 def skyhook_design(
@@ -271,6 +300,8 @@ def skyhook_design(
         "skyhook",
         f"skyhook: kp {tuned.kp:.4g}, ki {tuned.ki:.3g}, sky damping {tuned.kd:.3g} s",
         statespace=ss,
+        # back-calculation, tracking time T_t = T_i = kp / ki: ki dx = Ts / T_t (u_a - u)
+        aw_integrator=(period_s / tuned.kp,),
     )
 
 

@@ -11,6 +11,10 @@
   discrete python-control ``StateSpace`` from the height error e = h_ref - h_measured (m)
   to the cylinder velocity command (m/s): the same convention as the PI of Eq. (30), so
   L = C P in both cases.
+- Anti-windup: the Kalman filter is driven by the command the cylinder really got (after
+  the current and velocity limits) through the observer's input column B
+  (:attr:`LQGDesign.B`, the engine's ``lti_anti_windup`` gain), so a binding limit does
+  not corrupt the estimate of the plant and of the commands still in the pipe.
 """
 
 from __future__ import annotations
@@ -54,6 +58,10 @@ class LQGDesign:
     delay_steps: int
     K: np.ndarray
     L: np.ndarray
+    #: The observer's input column B (na,): through it the applied (saturated) command,
+    #: not the controller's own, drives the estimate of the plant and of the commands in
+    #: the delay pipe (anti-windup: x+ = ... + B (u_applied - u)).
+    B: np.ndarray | None = None
 
 
 def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -151,4 +159,4 @@ def lqg_delayed(
         float(np.abs(Lp).max())
     ):
         raise RuntimeError("LQG design failed: closed loop not stable")
-    return LQGDesign(ctrl, period_s, n_delay, K, Lp)
+    return LQGDesign(ctrl, period_s, n_delay, K, Lp, B[:, 0].copy())

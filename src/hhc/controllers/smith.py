@@ -10,6 +10,11 @@ delayed by T. From the height error e = h_ref - h_measured the controller is
 a discrete python-control ``StateSpace`` (the order of C and P0 plus N delay states).
 For this integrating plant the predictor works for output disturbances such as the
 terrain; a constant load disturbance at the plant input would leave an offset.
+
+Anti-windup (:func:`smith_anti_windup`): the internal model P0 (1 - z^-N) is driven by the
+command the cylinder really got (after the current and velocity limits), so the
+prediction stays true while a limit binds, and the PI's integrator is back-calculated
+towards the applied command with a tracking time constant.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from hhc.controllers.pid import PID
 
-__all__ = ["smith_predictor", "tune_smith"]
+__all__ = ["smith_anti_windup", "smith_predictor", "tune_smith"]
 
 
 def smith_predictor(
@@ -42,11 +47,50 @@ def smith_predictor(
     p_d = control.c2d(control.ss(plant_model), period_s, method="zoh")
     z = control.tf([1.0, 0.0], [1.0], dt=period_s)
     pipe = 1 - control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=period_s) if n else 0 * z
-    inner = control.ss(p_d) * control.ss(pipe)
-    sp = control.feedback(control.ss(c_d), inner, sign=-1)
+    sp = control.feedback(*_parts(c_d, p_d, pipe), sign=-1)
     return control.ss(
         sp.A, sp.B, sp.C, sp.D, dt=period_s, inputs="e", outputs="l_c_dot_cmd", name="smith"
     )
+
+
+def _parts(
+    c_d: control.TransferFunction, p_d: control.StateSpace, pipe: object
+) -> tuple[control.StateSpace, control.StateSpace]:
+    """The PI (first states of the loop, python-control's ``feedback`` order) and the
+    internal model P0 (1 - z^-N) (the states after them)."""
+    return control.ss(c_d), control.ss(p_d) * control.ss(pipe)
+
+
+def smith_anti_windup(
+    plant_model: control.TransferFunction | control.StateSpace,
+    controller: PID,
+    delay_s: float,
+    period_s: float = 0.01,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Anti-windup gains of :func:`smith_predictor` (same arguments), on its states.
+
+    Returns ``(model, integrator)``: the state corrections per m/s of (applied - own)
+    command. ``model`` drives the internal model P0 (1 - z^-N) with the applied command
+    (its input column; through a feedthrough of the model the PI's input changes too);
+    ``integrator`` is the back-calculation of the PI's integrator for a tracking time of
+    1 s (divide by the tracking time in s): the integrator's output moves by
+    Ts / T_t (u_applied - u) per sample.
+    """
+    n = round(delay_s / period_s)
+    c_d = control.c2d(controller.tf(), period_s, method="tustin")
+    p_d = control.c2d(control.ss(plant_model), period_s, method="zoh")
+    pipe = 1 - control.tf([1.0], np.r_[1.0, np.zeros(n)], dt=period_s) if n else 0
+    pi, inner = _parts(c_d, p_d, pipe)
+    b1, c1 = np.asarray(pi.B, dtype=float), np.asarray(pi.C, dtype=float)
+    b2, d2 = np.asarray(inner.B, dtype=float), np.asarray(inner.D, dtype=float)
+    n1 = pi.nstates
+    model = np.concatenate([-(b1 @ d2)[:, 0], b2[:, 0]])
+    integrator = np.zeros(n1 + inner.nstates)
+    if n1:
+        # the PI's state whose output weight is largest carries its integral
+        j = int(np.argmax(np.abs(c1[0])))
+        integrator[j] = period_s / c1[0, j]
+    return model, integrator
 
 
 def tune_smith(

@@ -131,7 +131,8 @@ def _body_filter_s(p: PreviewSpec) -> float:
 
 
 def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
-    """The engine's controller for a design: a PI/PID, or a discrete state space."""
+    """The engine's controller for a design: a PI/PID, or a discrete state space (with the
+    design's anti-windup unless ``controller.anti_windup = "none"``)."""
     if design.pid is not None:
         pid = design.pid
         return ControllerConfig(
@@ -144,7 +145,12 @@ def _design_config(design: Design, c: ControllerSpec) -> ControllerConfig:
             tracking_time_s=c.tracking_time_s,
             period_s=c.period_s,
         )
-    return ControllerConfig.from_statespace(design.statespace)
+    config = ControllerConfig.from_statespace(design.statespace)
+    if c.anti_windup == "none":
+        return config  # the design's state evolves linearly whatever the actuator does
+    # the applied (limited) command drives the design's model and back-calculates its
+    # integrator (tracking time: its integral time)
+    return dataclasses.replace(config, lti_anti_windup=design.anti_windup_gain())
 
 
 def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:

@@ -63,8 +63,8 @@ class ControllerConfig:
     with ``y_c = [e]`` (one input) or ``y_c = [e, w_abs]`` (two inputs), e = h_ref -
     h_measured (m) and w_abs the measured absolute vertical velocity of the header tip
     (m/s, an IMU on the header; see :class:`SensorConfig`). x_c starts at zero. Build it
-    with :meth:`lti` or :meth:`from_statespace`. It has no dead zone and no anti-windup:
-    its state evolves linearly whatever the actuator does.
+    with :meth:`lti` or :meth:`from_statespace`. It has no dead zone; without
+    ``lti_anti_windup`` its state evolves linearly whatever the actuator does.
 
     Attributes
     ----------
