@@ -1,4 +1,4 @@
-"""Write golden_before_refactor.json: run the commands of golden_commands.py in-process.
+"""Write a golden JSON (default golden_regression.json; pass a file name): run the commands of golden_commands.py in-process.
 
 Run from a checkout of the code to freeze, e.g.::
 
@@ -56,7 +56,8 @@ def main_() -> None:
         "commit": commit,
         "commands": results,
     }
-    (HERE / "golden_before_refactor.json").write_text(json.dumps(doc, indent=1) + "\n")
+    name = sys.argv[1] if len(sys.argv) > 1 else "golden_regression.json"
+    (HERE / name).write_text(json.dumps(doc, indent=1) + "\n")
 
 
 if __name__ == "__main__":
