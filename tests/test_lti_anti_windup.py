@@ -82,3 +82,24 @@ def test_lqg_anti_windup_gain_is_the_observer_input_column():
     np.testing.assert_array_equal(np.array(d.anti_windup_gain()), ref.B)
     n_plant = ref.B.size - ref.delay_steps
     assert ref.B[n_plant] == 1.0 and np.count_nonzero(ref.B) == 1
+
+
+@pytest.mark.parametrize("design", ["lqg", "smith", "skyhook"])
+def test_anti_windup_leaves_an_unlimited_loop_alone_also_with_a_dead_band(design):
+    """No limit binds (100 m/s; the LQG asks up to 1.21 m/s) but the valve has a 0.1 A dead band: the anti-windup sees the
+    limits only, so the run is the one without it (fed back, the dead band would hold the
+    Smith predictor's integrator inside the band: a 6.7 mm offset at 20 s)."""
+    out = {}
+    for aw in ("clamping", "none"):
+        spec, source = load_scenario(
+            "velocity-limit-v1",
+            {
+                "controller.anti_windup": aw,
+                "actuator.velocity_limit_m_s": 100.0,
+                "actuator.dead_band_a": 0.1,
+            },
+        )
+        res = run_scenario(spec, source, only=design).cases[0].result
+        assert res is not None and not res.diverged
+        out[aw] = res.h_m
+    assert np.max(np.abs(out["clamping"] - out["none"])) < 1e-12

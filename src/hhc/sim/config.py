@@ -101,7 +101,8 @@ class ControllerConfig:
         A label (kind "lti": e.g. "lqg", "smith"); empty: the kind.
     lti_anti_windup : tuple of float
         Kind "lti" only: the gain L (n) through which the applied command (after the
-        current and velocity limits and the dead band) corrects the state at each
+        current and velocity limits; the dead band is left out, as it would hold an
+        integrator inside the band) corrects the state at each
         sample, x+ = A x + B y + L (u_applied - u): the input column of the controller's
         own command in its observer or predictor, plus any back-calculation of its
         integrator. Empty: none (the state evolves linearly whatever the actuator does).

@@ -142,10 +142,11 @@ class PlantRec(NamedTuple):
 
 class ControllerRec(NamedTuple):
     """The controller: ``kind`` 0 P, 1 PI, 2 PID, 3 lti; ``period`` 0 continuous, else the
-    sample period, s; ``aw`` 0 none, 1 clamping, 2 back-calculation; ``lti`` = [n, m, A,
-    B, C, D] row-major (empty unless kind lti), ``aw_lti`` = the gain vector L (n) through
-    which the applied command enters the lti controller's state (anti-windup; empty: none):
-    x+ = A x + B y + L (u_applied - u)."""
+        sample period, s; ``aw`` 0 none, 1 clamping, 2 back-calculation; ``lti`` = [n, m, A,
+        B, C, D] row-major (empty unless kind lti), ``aw_lti`` = the gain vector L (n) through
+        which the applied command (after the current and velocity limits; not the dead band)
+    enters the lti controller's state (anti-windup; empty: none):
+        x+ = A x + B y + L (u_applied - u)."""
 
     kind: int
     kp: float
@@ -548,7 +549,12 @@ def _controller_sample(C, A, xc, xcn, err, meas, w_meas, ff_k, first, integral, 
         u_c = _lti_sample(C.lti, xc, xcn, err, w_meas)
         v_cmd, current, _ = _valve_chain(u_c + ff_k, A.k_hydr, A.i_lim, A.dead_band, A.v_lim)
         if C.aw_lti.shape[0] > 0:
-            du = (v_cmd - ff_k) - u_c
+            # the command as the current and velocity limits leave it; the dead band is
+            # left out: fed back, it would hold an integrator inside the band (an offset)
+            v_sat = v_cmd
+            if A.dead_band > 0.0:
+                v_sat, _, _ = _valve_chain(u_c + ff_k, A.k_hydr, A.i_lim, 0.0, A.v_lim)
+            du = (v_sat - ff_k) - u_c
             for i in range(xc.shape[0]):
                 xc[i] += C.aw_lti[i] * du
         return v_cmd, current, integral, d_term, meas_prev
