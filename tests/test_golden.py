@@ -128,8 +128,8 @@ _BODE_ABS = 1e-9
 @pytest.mark.parametrize(
     "key",
     [
-        pytest.param(key, id=key, marks=[pytest.mark.slow] if slow else [])
-        for key, argv, slow in COMMANDS
+        pytest.param(key, id=key, marks=[pytest.mark.slow])
+        for key, argv, _slow in COMMANDS
         if argv[0] == "simulate" or argv[0] == "limits"
     ],
 )
