@@ -40,7 +40,8 @@ MEANINGS = {
     "controller.kd_m_s_per_m_per_s": "derivative gain",
     "controller.derivative_filter_s": "time constant of the derivative's filter",
     "controller.dead_zone_m": "no command while |error| is below this (Fig. 7's test)",
-    "controller.anti_windup": "how the integrator stops winding up when the command saturates",
+    "controller.anti_windup": "how the integrator stops winding up when the command saturates "
+    "(lqg, smith, skyhook: any value but none feeds the limited command back into their state)",
     "controller.tracking_time_s": "back-calculation tracking time of the integrator",
     "controller.period_s": "controller sampling period (continuous when unset)",
     "controller.preview.lead_m": "look-ahead sensor distance ahead of the header tip",
