@@ -67,6 +67,15 @@ JsonOption = Annotated[
     bool, typer.Option("--json", help="Print one JSON object instead of tables.")
 ]
 
+#: The study options that ``compare`` and ``report`` share.
+RobustRunsOption = Annotated[
+    int,
+    typer.Option("--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip)."),
+]
+NoSpeedOption = Annotated[
+    bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
+]
+
 
 HeightOption = Annotated[
     float | None,

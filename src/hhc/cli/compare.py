@@ -13,6 +13,8 @@ from hhc.cli.common import (
     DESIGNS,
     JsonOption,
     MachineOption,
+    NoSpeedOption,
+    RobustRunsOption,
     _controller_names,
     _print_json,
     _progress,
@@ -45,15 +47,8 @@ def compare(
         list[str] | None,
         typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable."),
     ] = None,
-    robust_runs: Annotated[
-        int,
-        typer.Option(
-            "--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip)."
-        ),
-    ] = 10,
-    no_speed: Annotated[
-        bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
-    ] = False,
+    robust_runs: RobustRunsOption = 10,
+    no_speed: NoSpeedOption = False,
     max_speed: Annotated[
         float,
         typer.Option(

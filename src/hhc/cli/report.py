@@ -11,7 +11,9 @@ import typer
 from hhc.cli.common import (
     DESIGNS,
     MachineOption,
+    NoSpeedOption,
     PlantChoice,
+    RobustRunsOption,
     _controller_names,
     _machine,
     _progress,
@@ -51,15 +53,8 @@ def report(
             "--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed."
         ),
     ] = "0.05:0.95:0",
-    robust_runs: Annotated[
-        int,
-        typer.Option(
-            "--robust-runs", min=0, help="Seeded perturbation runs per controller (0: skip)."
-        ),
-    ] = 10,
-    no_speed: Annotated[
-        bool, typer.Option("--no-speed", help="Skip the maximum ground speed search.")
-    ] = False,
+    robust_runs: RobustRunsOption = 10,
+    no_speed: NoSpeedOption = False,
     sweep: Annotated[
         list[str] | None,
         typer.Option(

@@ -39,6 +39,7 @@ from scipy import optimize, signal
 from hhc.errors import InputError
 from hhc.identify.logs import TidyLog
 from hhc.identify.valve import Z95
+from hhc.params.identified import PLANT_PARAMETER_NAMES
 
 __all__ = [
     "FrequencyResponse",
@@ -192,18 +193,8 @@ def frequency_response(
 
 
 # --- parametric fit ---------------------------------------------------------------------
-_PARAM_NAMES = (
-    "hf_gain",
-    "pole1_hz",
-    "pole1_zeta",
-    "pole2_hz",
-    "pole2_zeta",
-    "zero1_hz",
-    "zero1_zeta",
-    "zero2_hz",
-    "zero2_zeta",
-    "latency_s",
-)
+#: The machine file's plant parameters (the order its covariance refers to), then the latency.
+_PARAM_NAMES = (*PLANT_PARAMETER_NAMES, "latency_s")
 
 
 def _quad(s: np.ndarray, f_hz: float, zeta: float) -> np.ndarray:
