@@ -28,6 +28,7 @@ __all__ = [
     "SELF_MEASURED_BODY_FILTER_S",
     "SELF_MEASURED_SEED_OFFSET",
     "SENSOR_PREVIEW_SEED_OFFSET",
+    "bare_ground_sensor",
 ]
 
 #: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
@@ -84,6 +85,20 @@ def _crop(spec: Scenario) -> CropLayer | None:
     return CropLayer(**c.model_dump(), length_m=max(length, 10.0))
 
 
+def bare_ground_sensor(p: PreviewSpec, seed: int) -> TerrainSensor:
+    """The forward sensor that sees bare ground, from the scenario's preview settings (the
+    median window made odd) and the scenario's sensor seed."""
+    return TerrainSensor(
+        p.lead_m,
+        p.sample_rate_hz,
+        p.noise_std_m,
+        p.outlier_rate,
+        p.outlier_height_m,
+        p.median_window if p.median_window % 2 else p.median_window + 1,
+        seed + SENSOR_PREVIEW_SEED_OFFSET,
+    )
+
+
 def _preview(
     name: str, p: PreviewSpec, spec: Scenario
 ) -> TerrainSensor | TerrainMap | ForwardSensor | None:
@@ -102,15 +117,7 @@ def _preview(
             seed=seed + SENSOR_PREVIEW_SEED_OFFSET,
         )
     if forward:
-        return TerrainSensor(
-            p.lead_m,
-            p.sample_rate_hz,
-            p.noise_std_m,
-            p.outlier_rate,
-            p.outlier_height_m,
-            p.median_window if p.median_window % 2 else p.median_window + 1,
-            seed + SENSOR_PREVIEW_SEED_OFFSET,
-        )
+        return bare_ground_sensor(p, seed)
     if name == "lookahead-map":
         return TerrainMap(
             p.map_resolution_m,

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import signal
 
 from hhc.controllers.forward_sensor import FALLBACK_CONFIDENCE, Dropouts, ForwardSensor
-from hhc.controllers.lookahead import SelfMeasuredGround, TerrainSensor
+from hhc.controllers.lookahead import SelfMeasuredGround
 from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.scenarios.case import Case
@@ -36,6 +36,7 @@ from hhc.scenarios.parts import (
     SELF_MEASURED_SEED_OFFSET,
     SENSOR_PREVIEW_SEED_OFFSET,
     _crop,
+    bare_ground_sensor,
 )
 
 __all__ = ["SensorStudy", "sensor_study"]
@@ -90,15 +91,7 @@ def sensor_study(case: Case) -> SensorStudy:
     estimates: dict[str, Any] = {}
     for kind in KINDS:
         if kind == "simple":
-            sensor = TerrainSensor(
-                p.lead_m,
-                p.sample_rate_hz,
-                p.noise_std_m,
-                p.outlier_rate,
-                p.outlier_height_m,
-                p.median_window if p.median_window % 2 else p.median_window + 1,
-                seed + SENSOR_PREVIEW_SEED_OFFSET,
-            )
+            sensor = bare_ground_sensor(p, seed)
             _, x_r, z_r = sensor.readings(terrain, t, x_h)
             keep = (x_r >= x_lo) & (x_r <= x_hi)
             err = z_r[keep] - np.asarray(terrain.elevation_m(x_r[keep]))
