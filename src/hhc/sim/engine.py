@@ -485,7 +485,13 @@ def prepare(
         )
     else:
         sys = actuated(plant, valve_omega, actuator.valve_damping)
-        ad, bd, ed = discretize(sys, dt)
+        if step.plant_kind == PLANT_LINEAR_ZOH and period > 0.0:
+            ad, bd, ed = discretize(sys, dt)
+        else:
+            # the kernel takes exact ZOH steps only where a sampled controller holds its
+            # command over a whole step; skip the matrix exponential otherwise (it cost
+            # more than a whole 60 s run: OpenBLAS wakes its threads for a 6 x 6 product)
+            ad, bd, ed = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((0, 0))
         c_h = np.ascontiguousarray(sys.c_out[0], dtype=np.float64)
 
         def c(a: np.ndarray) -> np.ndarray:

@@ -43,7 +43,7 @@ Recorded channels are the rows ``CH_*`` of ``out`` (shape (N_CHANNELS, n_steps +
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -100,6 +100,9 @@ _TINY = 1e-200
 #: Kinks are propagated to delayed images up to this generation (0: a jump).
 _MAX_GEN = 2
 _NO_GEN = 99
+#: numba target option for the allocation-free loop body: no reference counting (numba's
+#: ``_nrt``; a function that needed it, e.g. one that allocates, would not compile).
+_NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
 
 METRIC_NAMES = (
     "rms_error_m",
@@ -119,8 +122,8 @@ class PlantRec(NamedTuple):
 
     Linear kinds: dx/dt = A x + B u + E w, h_abs = c_h x, actual cylinder velocity
     c_v x + d_v u, d/dt h_abs = c_hd x + d_hd u + e_hd w; ``ad_t``, ``bd``, ``ed_t`` the
-    exact ZOH matrices of one step dt (transposed Ad, Ed), used on held full steps.
-    Nonlinear kind: ``nl`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi, *multibody
+    exact ZOH matrices of one step dt (transposed Ad, Ed), used on held full steps of a
+    sampled controller (empty otherwise: never read). Nonlinear kind: ``nl`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi, *multibody
     parameters] (:func:`hhc.sim.plant.pack_nonlinear`); the matrices are empty.
     """
 
@@ -618,6 +621,52 @@ def run_loop(P, C, A, R, out):
     tip height at the sample (linear: C (A x + B u + E w); nonlinear: the chain rule on
     Eqs. 1-9), with the actual command's left limit there.
     """
+    n = R.x0.shape[0]
+    ny = n + 2
+    cap = _history_capacity(R.dt, A.delay, A.sensor_period, C.period)
+    n_c = int(C.lti[0]) if C.kind == 3 else 0
+    return _loop(
+        P,
+        C,
+        A,
+        R,
+        out,
+        np.empty((6, ny)),
+        np.empty(n),
+        np.empty((5, cap)),
+        np.empty(cap, dtype=np.int64),
+        np.zeros(3, dtype=np.int64),
+        np.zeros(n_c),
+        np.empty(n_c),
+    )
+
+
+@njit(cache=True)
+def _history_capacity(dt, T, Ps, period):
+    """Nodes the command history must hold: the nodes of one delay (a grid point and up to
+    three kink images per step, the samples), with margin."""
+    cap = 64
+    if T > 0.0:
+        cap += 4 * (int(T / dt) + 4)
+        if Ps > 0.0:
+            cap += 4 * int(T / Ps) + 8
+        if period > 0.0:
+            cap += 2 * int(T / period) + 8
+    return cap
+
+
+@njit(cache=True, error_model="numpy", **_NO_REFCOUNT)
+def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
+    """The body of :func:`run_loop` on preallocated work arrays: ``work`` rows y, k1-k4,
+    tmp; ``hist`` rows t, v-, v+, dv-, dv+ of the command history, ``hgen`` its kink
+    generations, ``ptr`` = [count, read pointer, pending-image pointer]; ``xc``, ``xcn``
+    the lti controller's state and scratch.
+
+    Compiled without numba's reference counting (``_nrt=False``): it allocates nothing,
+    and the array views it takes (``y[:n]``, the records' arrays passed to the inlined
+    helpers) then cost nothing. With reference counting, the atomic increments and
+    decrements of those views were ~90 % of the time of a step (measured with perf).
+    """
     dt = R.dt
     N = R.n_steps
     n = R.x0.shape[0]
@@ -634,7 +683,13 @@ def run_loop(P, C, A, R, out):
     nw = R.ground_w.shape[1]
 
     ny = n + 2
-    y = np.zeros(ny)
+    y = work[0]
+    k1 = work[1]
+    k2 = work[2]
+    k3 = work[3]
+    k4 = work[4]
+    tmp = work[5]
+    y[:] = 0.0
     for i in range(n):
         y[i] = R.x0[i]
     tip0 = 0.0
@@ -652,28 +707,15 @@ def run_loop(P, C, A, R, out):
         tip0 = tip_height_scalar(y[2], y[3], y[4], P.nl[7:])
     h_start, _ = _height(P, R, 0, 0.0, y[:n])
     y[n + 1] = h_start  # the derivative filter starts at the first measurement: no kick
-    k1 = np.empty(ny)
-    k2 = np.empty(ny)
-    k3 = np.empty(ny)
-    k4 = np.empty(ny)
-    tmp = np.empty(ny)
-    xn = np.empty(n)
 
     # history of the command (nodes), ring buffer
-    cap = 64
-    if T > 0.0:
-        cap += 4 * (int(T / dt) + 4)
-        if Ps > 0.0:
-            cap += 4 * int(T / Ps) + 8
-        if C.period > 0.0:
-            cap += 2 * int(T / C.period) + 8
-    ht = np.empty(cap)
-    hva = np.empty(cap)
-    hvb = np.empty(cap)
-    hda = np.empty(cap)
-    hdb = np.empty(cap)
-    hgen = np.empty(cap, dtype=np.int64)
-    ptr = np.zeros(3, dtype=np.int64)  # count, read pointer, pending-image pointer
+    cap = hist.shape[1]
+    ht = hist[0]
+    hva = hist[1]
+    hvb = hist[2]
+    hda = hist[3]
+    hdb = hist[4]
+    ptr[:] = 0
     _push(-T - 10.0 * dt - 1.0, 0.0, 0.0, 0.0, 0.0, _NO_GEN, ht, hva, hvb, hda, hdb, hgen, ptr)
 
     # sensor, sampled-controller memory
@@ -686,9 +728,7 @@ def run_loop(P, C, A, R, out):
     integral = 0.0
     d_term = 0.0
     meas_prev = 0.0
-    n_c = int(C.lti[0]) if C.kind == 3 else 0
-    xc = np.zeros(n_c)
-    xcn = np.empty(n_c)
+    xc[:] = 0.0
     v_hold = 0.0
     cur_hold = 0.0
     v_cmd = 0.0
