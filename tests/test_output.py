@@ -78,9 +78,9 @@ def test_the_diverged_run_is_json_with_null_not_inf():
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
     assert all(c["diverged"] for c in data["cases"])
-    # where the engine stopped the run it says when (a run whose height stayed bounded while
-    # its command overflowed is flagged from its non-finite numbers, without a time)
-    assert any(c["diverged_at_s"] is not None for c in data["cases"])
+    # every run says when: the engine stops a run where its height leaves the bound or a
+    # recorded channel (here the overflowing command) stops being finite
+    assert all(c["diverged_at_s"] is not None for c in data["cases"])
     assert "Infinity" not in res.stdout and "NaN" not in res.stdout
 
 

@@ -245,6 +245,27 @@ def test_unstable_loop_is_reported_diverged():
     assert not stable.diverged and abs(stable.error_m[-1]) < 1e-4  # settling, 20 s
 
 
+def test_a_run_whose_command_overflows_is_diverged_when_it_does():
+    """kp = 1e308: the command overflows at the reference step (t = 1 s), before the delayed
+    command reaches the plant (the height is still at rest). The run is diverged at that
+    instant (not flagged later from non-finite numbers without a time), single and batch,
+    and every recorded sample is finite."""
+    loop = prepare(
+        "published",
+        ControllerConfig.pi(1e308, paper.EQ30_KI),
+        DELAY,
+        step=StepConfig(duration_s=10.0, dt_s=0.01),
+    )
+    res = loop.run(reference_m=lambda t: 0.1 * (t >= 1.0))
+    assert res.diverged and res.diverged_at_s == pytest.approx(1.0, abs=1e-9)
+    assert res.t_s[-1] < res.diverged_at_s and np.all(res.h_m == 0.0)
+    assert all(np.all(np.isfinite(getattr(res, c))) for c in res.to_dataframe().columns)
+    batch = loop.run_batch([None], reference_m=lambda t: 0.1 * (t >= 1.0))
+    assert batch.diverged_at_s[0] == pytest.approx(1.0, abs=1e-9)
+    fine = loop.run(reference_m=lambda t: 0.1 * (t >= 20.0))  # no step within the run
+    assert not fine.diverged
+
+
 def test_same_seed_same_result_and_batch_matches_single_runs():
     loop = prepare(
         "published",

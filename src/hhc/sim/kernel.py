@@ -472,22 +472,23 @@ def _hist(tau, left, eps, ht, hva, hvb, hda, hdb, ptr):
     last (reads move forward in time, so the search is a few steps)."""
     cnt = ptr[0]
     cap = ht.shape[0]
+    mask = cap - 1
     q = ptr[1]
     if left:
-        while q + 1 < cnt and ht[(q + 1) % cap] < tau - eps:
+        while q + 1 < cnt and ht[(q + 1) & mask] < tau - eps:
             q += 1
-        while q > cnt - cap and q > 0 and ht[q % cap] >= tau - eps:
+        while q > cnt - cap and q > 0 and ht[q & mask] >= tau - eps:
             q -= 1
     else:
-        while q + 1 < cnt and ht[(q + 1) % cap] <= tau + eps:
+        while q + 1 < cnt and ht[(q + 1) & mask] <= tau + eps:
             q += 1
-        while q > cnt - cap and q > 0 and ht[q % cap] > tau + eps:
+        while q > cnt - cap and q > 0 and ht[q & mask] > tau + eps:
             q -= 1
     ptr[1] = q
-    i0 = q % cap
+    i0 = q & mask
     if q + 1 >= cnt:
         return hvb[i0]
-    i1 = (q + 1) % cap
+    i1 = (q + 1) & mask
     if hdb[i0] == 0.0 and hda[i1] == 0.0 and hva[i1] == hvb[i0]:
         return hvb[i0]  # held (a sampled controller's command): exactly constant
     t0 = ht[i0]
@@ -514,7 +515,7 @@ def _push(t, va, vb, da, db, gen, ht, hva, hvb, hda, hdb, hgen, ptr):
     cap = ht.shape[0]
     if cnt - ptr[1] >= cap - 1 or cnt - ptr[2] >= cap - 1:
         raise RuntimeError("hhc kernel: the delay history overflowed its buffer")
-    i = cnt % cap
+    i = cnt & (cap - 1)
     ht[i] = t
     hva[i] = va
     hvb[i] = vb
@@ -613,7 +614,9 @@ def run_loop(P, C, A, R, out):
     Returns ``(n_recorded, diverged)``: with divergence, samples ``0 .. n_recorded - 1``
     are valid and the height left +-``R.bound`` (around its start for the nonlinear
     plant, around the datum for a linear one) at ``t = n_recorded * dt``; the nonlinear
-    run also diverges when the cylinder leaves the open triangle of Eq. (1). Compiled
+    run also diverges when the cylinder leaves the open triangle of Eq. (1). A run also
+    diverges at the first grid point where a recorded channel (command, current, cylinder
+    velocity, measurement) is not finite, even if the height is still bounded. Compiled
     with numpy's error model: a division by zero in a diverging run gives inf/NaN, which
     the divergence check reports, instead of raising.
 
@@ -644,7 +647,8 @@ def run_loop(P, C, A, R, out):
 @njit(cache=True)
 def _history_capacity(dt, T, Ps, period):
     """Nodes the command history must hold: the nodes of one delay (a grid point and up to
-    three kink images per step, the samples), with margin."""
+    three kink images per step, the samples), with margin; a power of two, so that the
+    ring buffer's index is a bit mask (an integer division cost more than a plant stage)."""
     cap = 64
     if T > 0.0:
         cap += 4 * (int(T / dt) + 4)
@@ -652,7 +656,10 @@ def _history_capacity(dt, T, Ps, period):
             cap += 4 * int(T / Ps) + 8
         if period > 0.0:
             cap += 2 * int(T / period) + 8
-    return cap
+    size = 64
+    while size < cap:
+        size *= 2
+    return size
 
 
 @njit(cache=True, error_model="numpy", **_NO_REFCOUNT)
@@ -710,6 +717,7 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
 
     # history of the command (nodes), ring buffer
     cap = hist.shape[1]
+    mask = cap - 1
     ht = hist[0]
     hva = hist[1]
     hvb = hist[2]
@@ -754,7 +762,7 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                     nb = tcs
             if T > 0.0:
                 while ptr[2] < ptr[0]:
-                    ii = ptr[2] % cap
+                    ii = ptr[2] & mask
                     if hgen[ii] > _MAX_GEN or (not cont and hgen[ii] > 0):
                         ptr[2] += 1
                         continue
@@ -836,7 +844,7 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
         g_img = _NO_GEN
         if T > 0.0:
             while ptr[2] < ptr[0]:
-                ii = ptr[2] % cap
+                ii = ptr[2] & mask
                 if hgen[ii] > _MAX_GEN or (not cont and hgen[ii] > 0):
                     ptr[2] += 1
                     continue
@@ -933,11 +941,20 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                 v_act = P.d_v * u_now
                 for j in range(n):
                     v_act += P.c_v[j] * y[j]
+            m_k = h if sens_cont else meas
+            if not (
+                math.isfinite(v_cmd)
+                and math.isfinite(current)
+                and math.isfinite(v_act)
+                and math.isfinite(m_k)
+                and (not two_in or math.isfinite(w_meas))
+            ):
+                return k, True  # a recorded channel overflowed (a gain of 1e308, say)
             out[CH_H, k] = h
             out[CH_H_REF, k] = R.h_ref[k]
             out[CH_GROUND, k] = R.ground_h[k]
             out[CH_ERROR, k] = R.h_ref[k] - h
-            out[CH_H_MEAS, k] = h if sens_cont else meas
+            out[CH_H_MEAS, k] = m_k
             out[CH_V_CMD, k] = v_cmd
             out[CH_V, k] = v_act
             out[CH_CURRENT, k] = current
