@@ -6,7 +6,7 @@ field-iso-c scenario (ISO 8608 class C, seed 8608) at 2.5 m/s."""
 import numpy as np
 import pytest
 
-from hhc.controllers.forward_sensor import Dropouts, ForwardSensor
+from hhc.controllers.forward_sensor import FALLBACK_CONFIDENCE, Dropouts, ForwardSensor
 from hhc.scenarios import load_scenario
 from hhc.scenarios.runner import run_scenario
 from hhc.terrain import iso8608_profile
@@ -88,13 +88,18 @@ def test_dropouts_cover_their_share_in_gaps_no_longer_than_the_maximum():
 
 
 def test_a_dropout_gives_zero_confidence_and_the_stretch_is_filled_once_seen_past(field):
-    # the spots inside a gap have no returns (confidence 0); once the far edge is known the
-    # stretch is a straight line between its edges, known then and not before
+    # the spots inside a gap have no returns (confidence 0); a held stretch reaches over its
+    # edges to full confidence (its edge windows overlap the gap); once the far edge is
+    # known the stretch is a straight line between its edges, known then and not before
     sensor = ForwardSensor("lidar", crop=CropLayer(seed=1), dropouts=Dropouts(0.1, 1.0, 7), seed=2)
     est = sensor.estimate(field, T, X)
     stretch = est.filled_at_s > est.known_at_s
     assert stretch.any()
-    assert np.all(est.confidence[stretch] < 0.5)
+    assert np.all(est.confidence[stretch] < 1.0)
+    assert np.all(est.stretch_m[stretch] > 0) and np.all(est.stretch_m[~stretch] == 0)
+    edges = np.flatnonzero(np.diff(np.r_[0, stretch.astype(int), 0]))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        assert est.confidence[a:b].min() < FALLBACK_CONFIDENCE
     assert np.all(np.diff(est.known_at_s[np.isfinite(est.known_at_s)]) >= 0)
     # before its fill is known, a stretch spot reads the held value
     j = np.flatnonzero(stretch)[len(np.flatnonzero(stretch)) // 2]
@@ -141,32 +146,67 @@ def dropout_runs(request):
 def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
-    # <= 50 % (measured +17 % and +20 %), and the run reports its share of time in fallback
-    # (measured 17 % and 12 %: the gaps plus the window refilling after each, where the
-    # preview reaches them before they are seen past)
+    # <= 50 % (measured +10 % and +11 %), and the run reports its share of time in fallback
+    # (measured 12 % and 6 %: the held stretches, widened to the windows overlapping a gap,
+    # where the preview reaches them before they are seen past; the MPC reads its preview
+    # at a shorter horizon)
     _, clean, lossy = dropout_runs
     assert clean["fallback_share"] == 0.0
-    assert 0.05 < lossy["fallback_share"] < 0.4
+    assert 0.02 < lossy["fallback_share"] < 0.4
     assert lossy["rms_error_m"] <= 1.5 * clean["rms_error_m"]
     assert lossy["ground_estimate_rms_m"] <= 0.02
 
 
 @pytest.mark.slow
-def test_dropouts_add_no_command_step_larger_than_without(dropout_runs, request):
+def test_dropouts_add_no_command_step_larger_than_without(dropout_runs):
     # no command step (between samples) exceeds the largest step
-    # without dropouts. Met by mpc-preview (15.4 vs 27.9 mm/s per 10 ms: its rate cost
-    # smooths the return from a fallback); not by lookahead-sensor (8.34 vs 8.12 mm/s,
-    # +2.7 %), marked xfail below
-    design, clean, lossy = dropout_runs
-    if design == "lookahead-sensor":
-        request.applymarker(
-            pytest.mark.xfail(
-                reason="the strict bound is not met by the look-ahead feedforward: its "
-                "largest command step with dropouts is 2.7 % above the largest without",
-                strict=False,
-            )
-        )
+    # without dropouts. Measured: look-ahead 7.92 vs 8.12 mm/s per 10 ms (before the preview
+    # took up the re-acquisition jump after a gap as a fading offset: 8.34), MPC 15.4 vs
+    # 27.9 mm/s (its rate cost smooths the return from a fallback)
+    _, clean, lossy = dropout_runs
     assert lossy["max_command_step_m_s"] <= clean["max_command_step_m_s"]
+
+
+# other ground, speeds and seeds than the slow runs: (ISO class, terrain seed, speed m/s,
+# dropout seed, crop seed)
+PREVIEW_CASES = [
+    ("C", 1, 2.5, 7, 1),
+    ("D", 5, 3.5, 11, 4),
+    ("B", 9, 2.0, 5, 6),
+    ("C", 3, 4.0, 8, 3),
+]
+
+
+@pytest.mark.parametrize("road_class,terrain_seed,speed,dropout_seed,crop_seed", PREVIEW_CASES)
+def test_the_preview_falls_back_and_returns_without_a_step(
+    road_class, terrain_seed, speed, dropout_seed, crop_seed
+):
+    # the preview the feedforward acts on (the ground 0.5 s ahead, read every 10 ms) with
+    # 10 % dropouts in gaps up to 1 s: no step of it exceeds the largest step without
+    # dropouts, and the steps where it differs from the run without (held, re-acquired,
+    # fading back) stay below that too. Measured 0.5-0.7 of the largest step without (before
+    # the fading offset and the widened stretches: up to 1.9x, the re-acquisition jump). The
+    # preview falls back a share of the time (5-14 %) and comes back: it is not just held.
+    ground = iso8608_profile(road_class, 400.0, terrain_seed, dx_m=0.05)
+    t = np.arange(0.0, 60.0 + 1e-9, 0.01)
+    x = speed * t
+    crop = CropLayer(ground_return_share=0.2, seed=crop_seed)
+    reads = []
+    for dropouts in (Dropouts(), Dropouts(0.1, 1.0, dropout_seed)):
+        sensor = ForwardSensor("lidar", crop=crop, dropouts=dropouts, seed=crop_seed + 1)
+        reads.append(sensor.estimate(ground, t, x).at(x + 0.5 * speed, t, sensor.blend_m))
+    (z0, _, fb0), (z1, _, fb1) = reads
+    keep = t > 2.0  # the first window filled
+    largest = np.max(np.abs(np.diff(z0[keep])))
+    steps = np.abs(np.diff(z1[keep]))
+    differs = (z1 != z0)[keep]
+    degraded = differs[1:] | differs[:-1]
+    assert not fb0.any() and 0.02 < fb1.mean() < 0.3
+    assert degraded.mean() > 0.05
+    assert steps.max() <= largest
+    assert steps[degraded].max() < largest
+    # and it comes back: where the dropouts' effect has faded the preview is the same
+    assert np.count_nonzero(~differs) > 0.5 * differs.size
 
 
 def _worst_rms(version, design, n=10):

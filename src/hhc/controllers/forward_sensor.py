@@ -30,22 +30,36 @@ error from 1.2 cm (the line alone) to 0.55 cm. Working in
 distance, not time, keeps the window the same patch of ground at any speed. The estimate of
 a spot is known once the sensor's spot has passed the window's far edge.
 
-**Confidence**: ``min(1, n_ground / full_confidence_returns) * min(1, span / (0.8 window))``
-with ``span`` the distance the window's ground returns cover: no returns (a dropout) gives
-0, a sparse crop gap gives a few, and a window half refilled after a gap (its line
-extrapolated) half. A window whose ground lies more than ``track_gate_m``
+**Confidence**: ``min(1, n_ground / full_confidence_returns) * min(1, span / (0.8 window))
+* clip((seen - 0.5) / 0.3, 0, 1)`` with ``span`` the distance the window's ground returns
+cover and ``seen`` the share of the window's readings that were not lost: no returns (a
+dropout) gives 0, a sparse crop gap gives a few, a window half refilled after a gap (its
+line extrapolated) half, and a window with a lost stretch inside it (its line fitted across
+the hole, its lowest returns fewer) full confidence only if it lost at most a fifth of its
+readings, none if it lost half. A window whose ground lies more than ``track_gate_m``
 (0.25 m, chosen: below the shortest canopy of 0.6 m, above the ground's change over a window
-on rough ISO ground) from the fused ground so far saw only canopy: its confidence is 0. The estimates are fused along the path with the confidence
-as the gain, g_j = g_{j-1} + c_j (raw_j - g_{j-1}): a confident spot is taken as it is, a
-spot with few ground returns moves the estimate little. Below a confidence of
-:data:`FALLBACK_CONFIDENCE` the estimate is held (the *fallback*): a held target makes the
-feedforward's velocity zero, so the feedforward fades out to feedback alone. The sensor
-looks ``lead_m`` ahead, so a stretch lost in a short gap is often seen past before the
-header's preview reaches it: once its far edge is known, the stretch is filled by a
-straight line between its edges (:meth:`GroundEstimate.at`), blended in over ``blend_s``
-(1 s, chosen: about the preview horizon, so the target moves no faster than the ground it
-stands for) where the preview already reads it, so the feedforward comes back without a
-step in the command.
+on rough ISO ground) from the fused ground so far saw only canopy: its confidence is 0. The
+estimates are fused along the path with the confidence as the gain, g_j = g_{j-1} + c_j
+(raw_j - g_{j-1}): a confident spot is taken as it is, a spot with few ground returns moves
+the estimate little.
+
+**Fallback and return.** Below a confidence of :data:`FALLBACK_CONFIDENCE` the estimate is
+held (the *fallback*): a held target makes the feedforward's velocity zero, so the
+feedforward fades out to feedback alone. The stretch held reaches over its edges to the
+last and the first spot of full confidence (the windows that overlap the gap, whose
+confidence falls towards it: their estimates extrapolate part-empty windows; held from the
+last good spot, the target falls back at once and continuously). The sensor looks
+``lead_m`` ahead, so a stretch lost in a short gap is often seen past before the header's
+preview reaches it: once its far edge is known, the stretch is filled by a straight line
+between its edges and the fused estimate re-seeded from the first full window past it.
+Where the preview already reads the held stretch then (the estimate re-acquired), the
+switch to the fill would step the target by the difference J (measured: 1.8 cm within
+80 ms on field-iso-c, the cause of a 2.7 % larger command step with dropouts); instead the
+preview takes the jump up as an offset that fades out along its travel, a raised cosine over
+``max(blend_m, stretch length)`` (:meth:`GroundEstimate.at`): the confidence may fall at
+once but recovers at a rate bounded in travel distance, pi |J| / (2 L) per metre, no steeper
+than the ground that changed by J across the lost stretch. ``blend_m`` = 2.5 m (chosen: the
+distance of the longest default gap, 1 s, at the 2.5 m/s harvest speed).
 """
 
 from __future__ import annotations
@@ -117,7 +131,8 @@ class GroundEstimate:
     fallback stretch held at the last confident value); ``raw_m`` the window estimates
     (NaN where no ground return); ``confidence`` (0-1); ``known_at_s`` the time each spot's
     window is complete; ``filled_at_s`` the time its fill is known (the stretch's far edge
-    complete; = ``known_at_s`` outside fallback stretches).
+    complete; = ``known_at_s`` outside fallback stretches); ``stretch_m`` the length of
+    the fallback stretch a spot lies in (0 outside them).
     """
 
     x_m: np.ndarray
@@ -127,41 +142,95 @@ class GroundEstimate:
     confidence: np.ndarray
     known_at_s: np.ndarray
     filled_at_s: np.ndarray
+    stretch_m: np.ndarray
 
     def at(
-        self, query_m: np.ndarray, t_s: np.ndarray, blend_s: float
+        self, query_m: np.ndarray, t_s: np.ndarray, blend_m: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(ground m, confidence, in fallback) at ``query_m[i]`` as known at ``t_s[i]``.
+        """(ground m, confidence, in fallback) along a preview read at ``query_m[i]`` as
+        known at ``t_s[i]`` (one series: times ascending, the query moving with the machine).
 
         A spot whose window is not complete holds the newest known spot. A spot of a
         fallback stretch reads the held value until the stretch's far edge is known, then
-        moves to the filled line over ``blend_s`` (a raised cosine in time, so a header
-        whose preview is inside the stretch then sees no step). In fallback: the spot's
-        window is not complete yet, or the spot is in a fallback stretch whose fill is not
-        (half) blended in yet."""
+        the filled line. Where the read switches between the two (the preview inside a
+        stretch when its fill becomes known: the estimate re-acquired after a gap), the
+        series would jump by their difference J; instead the jump is taken up by an offset
+        that starts at -J and fades out along the query's travel over ``max(blend_m,
+        stretch length)`` (a raised cosine in distance: the offset moves by at most
+        pi |J| / (2 L) per metre, no steeper than the ground that changed by J across the
+        lost stretch, and it starts and ends with zero slope). Confidence may fall at once
+        (a held value is continuous with the ground before it); it recovers at a rate
+        bounded in travel distance. In fallback: the spot's window is not complete yet, or
+        the spot is in a fallback stretch whose fill is not known yet."""
+        query_m = np.asarray(query_m, dtype=float)
+        t_s = np.asarray(t_s, dtype=float)
         newest = np.clip(np.searchsorted(self.known_at_s, t_s + 1e-12, side="right") - 1, 0, None)
         late = query_m > self.x_m[newest]
         q = np.where(late, self.x_m[newest], query_m)
         held = np.interp(q, self.x_m, self.held_m)
         filled = np.interp(q, self.x_m, self.z_m)
         j = np.clip(np.searchsorted(self.x_m, q), 0, self.x_m.size - 1)
-        since = t_s - self.filled_at_s[j]
-        w = np.where(
-            since <= 0.0,
-            0.0,
-            np.where(
-                since >= blend_s, 1.0, 0.5 - 0.5 * np.cos(np.pi * since / max(blend_s, 1e-12))
-            ),
-        )
+        known = t_s >= self.filled_at_s[j]
+        z = np.where(known, filled, held)
+        if z.size > 1:
+            switch = np.flatnonzero(known[1:] != known[:-1]) + 1
+            if switch.size:
+                jump = np.where(known[switch], 1.0, -1.0) * (filled - held)[switch]
+                travel = np.concatenate(([0.0], np.cumsum(np.abs(np.diff(query_m)))))
+                length = np.maximum(blend_m, self.stretch_m[j[switch]])
+                z = z - _fading_offsets(travel, switch, jump, length)
         conf = np.interp(q, self.x_m, self.confidence)
-        fallback = late | ((self.confidence[j] < FALLBACK_CONFIDENCE) & (w < 0.5))
-        return held + (filled - held) * w, conf, fallback
+        fallback = late | ((self.confidence[j] < FALLBACK_CONFIDENCE) & ~known)
+        return z, conf, fallback
 
     def error_rms_m(self, terrain: Terrain, x_min_m: float, x_max_m: float) -> float:
         """RMS of the fused ground against the true ground over [x_min, x_max], m."""
         keep = (self.x_m >= x_min_m) & (self.x_m <= x_max_m)
         truth = np.asarray(terrain.elevation_m(self.x_m[keep]), dtype=float)
         return float(np.sqrt(np.mean((self.z_m[keep] - truth) ** 2)))
+
+
+def _edge_stretches(low: np.ndarray, conf: np.ndarray, reach: int) -> list[tuple[int, int]]:
+    """(first, last) spot of each fallback stretch: the runs of ``low`` spots, widened over
+    their edges, the spots whose confidence falls monotonically towards the stretch while
+    below 1 (at most ``reach`` spots, a window: the windows that overlap the gap, whose
+    estimate extrapolates a part-empty window), merged where they meet."""
+    edges = np.flatnonzero(np.diff(np.r_[0, low.astype(np.int8), 0]))
+    out: list[tuple[int, int]] = []
+    n = conf.size
+    for a, end in zip(edges[::2], edges[1::2], strict=True):
+        b = int(end) - 1
+        a = int(a)
+        for _ in range(reach):
+            if a > 0 and conf[a - 1] < 1.0 and conf[a - 1] >= conf[a]:
+                a -= 1
+            else:
+                break
+        for _ in range(reach):
+            if b < n - 1 and conf[b + 1] < 1.0 and conf[b + 1] >= conf[b]:
+                b += 1
+            else:
+                break
+        if out and a <= out[-1][1] + 1:
+            out[-1] = (out[-1][0], max(b, out[-1][1]))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _fading_offsets(
+    travel_m: np.ndarray, starts: np.ndarray, jumps: np.ndarray, lengths_m: np.ndarray
+) -> np.ndarray:
+    """Sum over events e of jumps[e] * (1 - s) from sample starts[e] on, s a raised cosine
+    of the travel since the event over lengths_m[e] (0 at the event, 1 from then on)."""
+    out = np.zeros(travel_m.size)
+    for k, jump, length in zip(starts, jumps, lengths_m, strict=True):
+        if jump == 0.0:
+            continue
+        end = int(np.searchsorted(travel_m, travel_m[k] + length, side="right"))
+        u = (travel_m[k:end] - travel_m[k]) / length
+        out[k:end] += jump * (0.5 + 0.5 * np.cos(np.pi * u))
+    return out
 
 
 #: Defaults per kind: (sample rate Hz, returns per reading, range noise m, window m,
@@ -194,7 +263,7 @@ class ForwardSensor:
     gate_m: float = 0.08
     full_confidence_returns: int | None = None
     track_gate_m: float = 0.25
-    blend_s: float = 1.0
+    blend_m: float = 2.5
     dropouts: Dropouts = Dropouts()
     seed: int = 0
 
@@ -219,6 +288,7 @@ class ForwardSensor:
         check_number("step_m", self.step_m, low=0.0, strict=True)
         check_number("gate_m", self.gate_m, low=0.0, strict=True)
         check_number("track_gate_m", self.track_gate_m, low=0.0, strict=True)
+        check_number("blend_m", self.blend_m, low=0.0, strict=True)
         for name in ("returns_per_sweep", "full_confidence_returns", "lpr_returns"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} = {getattr(self, name)!r}: expected a whole number >= 1")
@@ -229,11 +299,9 @@ class ForwardSensor:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(time s, along-path position m, surface elevation m) of every return received
         (lost readings removed)."""
-        period = 1.0 / float(self.sample_rate_hz)  # type: ignore[arg-type]
-        t_read = np.arange(t_s[0], t_s[-1] + 0.5 * period, period)
+        t_read, centre, lost = self.readings(t_s, x_header_m)
         n = int(self.returns_per_sweep)  # type: ignore[arg-type]
         rng = np.random.default_rng(self.seed)
-        centre = np.interp(t_read, t_s, x_header_m) + self.lead_m
         spread = rng.uniform(-0.5, 0.5, (t_read.size, n)) * self.footprint_m if n > 1 else 0.0
         x = (centre[:, None] + spread).ravel()
         t = np.repeat(t_read, n)
@@ -245,9 +313,18 @@ class ForwardSensor:
         z = z + float(self.noise_std_m) * rng.standard_normal(z.size)  # type: ignore[arg-type]
         # every reading is drawn, then the lost ones removed: the same seed gives the same
         # returns with and without dropouts (a comparison sees the gaps, not new noise)
-        keep = np.repeat(~self.dropouts.lost(t_read), n)
+        keep = np.repeat(~lost, n)
         t, x, z = t[keep], x[keep], z[keep]
         return t, x, z
+
+    def readings(
+        self, t_s: np.ndarray, x_header_m: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(time s, measured spot m, lost) of every reading (sweep or echo) over the run."""
+        period = 1.0 / float(self.sample_rate_hz)  # type: ignore[arg-type]
+        t_read = np.arange(t_s[0], t_s[-1] + 0.5 * period, period)
+        centre = np.interp(t_read, t_s, x_header_m) + self.lead_m
+        return t_read, centre, self.dropouts.lost(t_read)
 
     # -- ground extraction -------------------------------------------------------------
     def estimate(self, terrain: Terrain, t_s: np.ndarray, x_header_m: np.ndarray) -> GroundEstimate:
@@ -309,43 +386,64 @@ class ForwardSensor:
             raw[j] = icpt + g
             span[j] = float(np.ptp(xg)) if zg.size > 1 else 0.0
         # quality: enough ground returns; coverage: they span the window (a window half
-        # refilled after a gap extrapolates its line)
-        conf = np.minimum(1.0, count / full) * np.minimum(1.0, span / (0.8 * window))
-        held = np.empty(spots.size)
+        # refilled after a gap extrapolates its line) and no readings of the window were lost
+        # (a window with a gap inside spans it but fits its line across the hole)
+        _, centre, lost = self.readings(t_s, x_header_m)
+        c_all = np.concatenate(([0], np.cumsum(np.ones(centre.size))))
+        c_lost = np.concatenate(([0], np.cumsum(lost)))
+        r_lo = np.searchsorted(centre, spots - half)
+        r_hi = np.searchsorted(centre, spots + half, side="right")
+        n_read = c_all[r_hi] - c_all[r_lo]
+        seen = np.where(
+            n_read > 0, 1.0 - (c_lost[r_hi] - c_lost[r_lo]) / np.maximum(n_read, 1), 0.0
+        )
+        conf = (
+            np.minimum(1.0, count / full)
+            * np.minimum(1.0, span / (0.8 * window))
+            * np.clip((seen - 0.5) / 0.3, 0.0, 1.0)
+        )
         first = np.flatnonzero(conf > 0)
         track = float(raw[first[0]]) if first.size else 0.0
-        stretches = []  # (first, last) spot of each fallback stretch
-        start = -1
+        low = np.zeros(spots.size, dtype=bool)  # below the fallback confidence
         for j in range(spots.size):
             # track gate: a window whose lowest returns lie far above the ground so far saw
             # no ground (only canopy): it carries no information about the ground
             if conf[j] > 0 and abs(raw[j] - track) > self.track_gate_m:
                 conf[j] = 0.0
-            if start >= 0 and conf[j] >= FALLBACK_CONFIDENCE:
+            if j and low[j - 1] and conf[j] >= FALLBACK_CONFIDENCE:
                 track = raw[j]  # back from a fallback stretch: the held value is stale
             elif conf[j] > 0:
                 track = track + conf[j] * (raw[j] - track)
-            if conf[j] < FALLBACK_CONFIDENCE:
-                if start < 0:
-                    start = j
+            low[j] = conf[j] < FALLBACK_CONFIDENCE
+        stretches = _edge_stretches(low, conf, int(round(window / self.step_m)))
+        # the fused ground: confidence-weighted outside the stretches, held inside them, and
+        # re-seeded on the first spot past a stretch (a full window: the held value is stale)
+        held = np.empty(spots.size)
+        inside = np.zeros(spots.size, dtype=bool)
+        for a, b in stretches:
+            inside[a : b + 1] = True
+        track = float(raw[first[0]]) if first.size else 0.0
+        for j in range(spots.size):
+            if inside[j]:
                 held[j] = held[j - 1] if j else track
                 continue
-            if start >= 0:
-                stretches.append((start, j - 1))
-                start = -1
+            if j and inside[j - 1] and conf[j] > 0:
+                track = raw[j]
+            elif conf[j] > 0:
+                track = track + conf[j] * (raw[j] - track)
             held[j] = track
-        if start >= 0:
-            stretches.append((start, spots.size - 1))
         # a spot is known once the sensor's spot has passed the window's far edge
         x_spot = x_header_m + self.lead_m
         known = np.interp(spots + half, x_spot, t_s, right=np.inf)
         fused = held.copy()
         filled_at = known.copy()
+        stretch = np.zeros(spots.size)
         for a, b in stretches:
+            stretch[a : b + 1] = spots[b] - spots[a] + self.step_m
             if a == 0 or b == spots.size - 1:
                 continue  # no edge to fill from: stays held
             fused[a : b + 1] = np.interp(
                 spots[a : b + 1], spots[[a - 1, b + 1]], held[[a - 1, b + 1]]
             )
             filled_at[a : b + 1] = known[b + 1]
-        return GroundEstimate(spots, fused, held, raw, conf, known, filled_at)
+        return GroundEstimate(spots, fused, held, raw, conf, known, filled_at, stretch)

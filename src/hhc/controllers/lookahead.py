@@ -340,7 +340,7 @@ def _forward_sensor_at(
     """(ground m, confidence) of a :class:`ForwardSensor` at ``query[i]`` as known at
     ``t_s[i]``: a spot whose window is not complete yet holds the newest known spot."""
     est = source.estimate(terrain, t_s, x_header_m)
-    z, _, fallback = est.at(np.asarray(query, dtype=float), t_s, source.blend_s)
+    z, _, fallback = est.at(np.asarray(query, dtype=float), t_s, source.blend_m)
     return z, fallback
 
 
