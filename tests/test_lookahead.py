@@ -97,4 +97,4 @@ def test_bad_settings():
     with pytest.raises(ValueError, match="resolution_m"):
         TerrainMap(resolution_m=0.0)
     with pytest.raises(ValueError, match="inverse"):
-        feedforward_command(np.zeros(10), DT, published_plant(), "magic")
+        feedforward_command(np.zeros(10), DT, published_plant(), "magic", 0.1)

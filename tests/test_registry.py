@@ -60,3 +60,36 @@ def test_report_mode_range_follows_the_plant():
     assert _mode_range_hz(limits) == "1.4-2.1 Hz"  # the paper's Eq. (20)
     limits["poles"][1]["wn_hz"] = 0.9
     assert _mode_range_hz(limits) == "0.9-2.1 Hz"
+
+
+def test_the_feedforward_defaults_live_in_the_registry(monkeypatch):
+    # the look-ahead's plant inverse and filter: Design's and the scenario's
+    # [controller.preview] defaults are the registry's; a registry default changed is the one
+    # a design made by name uses, and its feedforward command changes with it
+    import numpy as np
+
+    import hhc
+    from hhc.controllers.design import Design, design_controller
+    from hhc.controllers.feedforward import lookahead_series
+    from hhc.scenarios.schema import PreviewSpec
+    from hhc.terrain import Step, Travel
+
+    home = registry.FEEDFORWARD_DEFAULTS
+    assert Design.__dataclass_fields__["inverse"].default == home["inverse"]
+    assert Design.__dataclass_fields__["filter_s"].default == home["filter_s"]
+    assert (PreviewSpec().inverse, PreviewSpec().filter_s) == (home["inverse"], home["filter_s"])
+    plant = hhc.published_plant()
+    t = np.arange(0.0, 6.0, 0.01)
+    args = (Step(height_m=0.1, at_m=5.0), Travel(2.0, header_only=True), t, plant, 0.3, 0.0)
+    before = design_controller("lookahead-map", plant, 0.3)
+    assert (before.inverse, before.filter_s) == (home["inverse"], home["filter_s"])
+    entry = registry.DESIGNS["lookahead-map"]
+    changed = MappingProxyType({"inverse": "kinematic", "filter_s": 0.25})
+    monkeypatch.setitem(
+        registry.DESIGNS, "lookahead-map", dataclasses.replace(entry, defaults=changed)
+    )
+    after = design_controller("lookahead-map", plant, 0.3)
+    assert (after.inverse, after.filter_s) == ("kinematic", 0.25)
+    ff_before, ff_after = lookahead_series(before, *args), lookahead_series(after, *args)
+    # another inverse and filter: another command for the same step (not a rounding apart)
+    assert np.max(np.abs(ff_after - ff_before)) > 0.1 * np.max(np.abs(ff_before))

@@ -34,7 +34,7 @@ from hhc.controllers.lookahead import InverseKind, SelfMeasuredGround, TerrainMa
 from hhc.controllers.lqg import lqg_delayed
 from hhc.controllers.mpc import MpcSettings
 from hhc.controllers.pid import PI_EQ30, PID
-from hhc.controllers.registry import design_entry, design_names
+from hhc.controllers.registry import FEEDFORWARD_DEFAULTS, design_entry, design_names
 from hhc.controllers.smith import smith_anti_windup, smith_predictor, tune_smith
 from hhc.models.delayed import DelayedTF
 
@@ -66,8 +66,10 @@ class Design:
     preview: TerrainSensor | TerrainMap | ForwardSensor | None = None
     #: The preview MPC's settings (``mpc-preview``), else None: the look-ahead feedforward.
     mpc: MpcSettings | None = None
-    inverse: InverseKind = "full"
-    filter_s: float = 0.1
+    #: The look-ahead feedforward's plant inverse and filter time constant, s (defaults:
+    #: :data:`~hhc.controllers.registry.FEEDFORWARD_DEFAULTS`).
+    inverse: InverseKind = FEEDFORWARD_DEFAULTS["inverse"]
+    filter_s: float = FEEDFORWARD_DEFAULTS["filter_s"]
     #: The feedforward's delay uncertainty, s: the preview target is hedged over the delay
     #: +- this (:func:`~hhc.controllers.lookahead.hedged_target`); 0.1 s is the half-range
     #: of the delays the design must stand (0.2-0.4 s, :mod:`hhc.studies.robustness`).
@@ -311,12 +313,20 @@ def lookahead_design(
     *,
     name: str,
     preview: TerrainSensor | TerrainMap | ForwardSensor | None = None,
+    inverse: InverseKind,
+    filter_s: float,
     **_: Any,
 ) -> Design:
-    """PI of Eq. (30) plus feedforward from the preview source (default: its defaults)."""
+    """PI of Eq. (30) plus feedforward from the preview source (default: its defaults)
+    through the plant ``inverse`` with the filter ``filter_s`` (the registry's defaults)."""
     source = _preview_source(name, preview)
     return Design(
-        name, f"PI of Eq. (30) + feedforward from a {_what(source)}", pid=PI_EQ30, preview=source
+        name,
+        f"PI of Eq. (30) + feedforward from a {_what(source)}",
+        pid=PI_EQ30,
+        preview=source,
+        inverse=inverse,
+        filter_s=filter_s,
     )
 
 

@@ -456,10 +456,13 @@ def feedforward_command(
     target_abs_m: np.ndarray,
     dt_s: float,
     plant: control.TransferFunction,
-    inverse: InverseKind = "kinematic",
-    filter_s: float = 0.1,
+    inverse: InverseKind,
+    filter_s: float,
 ) -> np.ndarray:
     """Cylinder velocity command (m/s) that makes the plant's height follow ``target_abs_m``.
+
+    ``inverse`` and ``filter_s`` have no defaults here: a design's come from
+    :data:`hhc.controllers.registry.FEEDFORWARD_DEFAULTS` (through :class:`~hhc.controllers.design.Design`).
 
     ``target_abs_m[k]`` is the absolute height wanted T + :func:`feedforward_lead_s`
     seconds after sample k (the delay and the filter lag are compensated by that shift).

@@ -18,7 +18,14 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-__all__ = ["DesignEntry", "DESIGNS", "design_entry", "design_names", "describe_designs"]
+__all__ = [
+    "DesignEntry",
+    "DESIGNS",
+    "FEEDFORWARD_DEFAULTS",
+    "design_entry",
+    "design_names",
+    "describe_designs",
+]
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,15 @@ class DesignEntry:
 
 
 _D = "hhc.controllers.design"
+
+#: The look-ahead feedforward's settings (the ``lookahead-*`` designs, through
+#: :func:`hhc.controllers.lookahead.feedforward_command`): the plant inverse (``"full"``:
+#: P(s)^-1 / (tau s + 1)^2, which cancels the linkage's lightly damped modes; ``"kinematic"``:
+#: the linkage's gain alone) and its filter time constant tau, s (0.1 s: the filter passes
+#: the ground up to 1.6 Hz and the plant's 1.8-2 Hz zeros ring little). The one home of
+#: these defaults: :class:`~hhc.controllers.design.Design` and the scenario's
+#: ``[controller.preview]`` read them from here.
+FEEDFORWARD_DEFAULTS: Mapping[str, Any] = MappingProxyType({"inverse": "full", "filter_s": 0.1})
 
 #: The designs by name, in the order the CLI and the report list them.
 DESIGNS: dict[str, DesignEntry] = {
@@ -100,12 +116,14 @@ DESIGNS: dict[str, DesignEntry] = {
             "lookahead-sensor",
             "PI of Eq. (30) plus feedforward from a forward terrain sensor",
             f"{_D}:lookahead_design",
+            FEEDFORWARD_DEFAULTS,
             preview="sensor",
         ),
         DesignEntry(
             "lookahead-map",
             "PI of Eq. (30) plus feedforward from a terrain map through GNSS",
             f"{_D}:lookahead_design",
+            FEEDFORWARD_DEFAULTS,
             preview="map",
         ),
         DesignEntry(

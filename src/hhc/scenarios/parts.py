@@ -164,6 +164,8 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
     c = spec.controller
     assert c.design is not None
     settings = c.design_settings()
+    if "inverse" in settings:  # the look-ahead feedforward: the preview table's settings
+        settings.update(inverse=c.preview.inverse, filter_s=c.preview.filter_s)
     if c.ms_max is not None and "ms_max" not in settings:
         raise InputError(
             f"{source}: controller.ms_max = {c.ms_max!r}: design {c.design!r} is not tuned "
@@ -206,8 +208,6 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
         )
     return dataclasses.replace(
         design,
-        inverse=p.inverse,
-        filter_s=p.filter_s,
         identify_delay=p.identify_delay,
         identified_hedge_s=p.identified_hedge_s,
         tire_ground=tire_ground,
