@@ -14,7 +14,7 @@ from hhc.controllers.lookahead import SelfMeasuredGround, TerrainMap, TerrainSen
 from hhc.controllers.registry import design_entry
 from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
-from hhc.scenarios.schema import ControllerSpec, PreviewSpec, Scenario
+from hhc.scenarios.schema import ControllerSpec, CropSpec, PreviewSpec, Scenario
 from hhc.sim import ControllerConfig
 from hhc.terrain.crop import CropLayer
 
@@ -77,12 +77,21 @@ def _terrain(spec: Any) -> tr.Terrain | None:
 
 
 def _crop(spec: Scenario) -> CropLayer | None:
-    """The scenario's crop layer, long enough for the run ahead of the sensor (None: bare)."""
+    """The scenario's crop layer, long enough for the run ahead of the sensor (None: bare).
+
+    A terrain CSV with crop columns carries its crop (:func:`hhc.terrain.read_terrain_csv`):
+    then there is a crop layer whether or not the scenario has a ``[crop]`` table, and the
+    table (else its defaults) sets what the file does not give."""
+    profile = None
+    if spec.terrain.kind == "csv":
+        terrain = _terrain(spec.terrain)
+        profile = terrain.crop if isinstance(terrain, tr.SampledTerrain) else None
     c = spec.crop
-    if c is None:
+    if c is None and profile is None:
         return None
     length = spec.travel.start_m + spec.travel.speed_m_s * spec.duration_s + 50.0
-    return CropLayer(**c.model_dump(), length_m=max(length, 10.0))
+    fields = (c if c is not None else CropSpec()).model_dump()
+    return CropLayer(**fields, length_m=max(length, 10.0), profile=profile)
 
 
 def bare_ground_sensor(p: PreviewSpec, seed: int) -> TerrainSensor:
@@ -179,6 +188,8 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
             preview=_preview(c.design, c.preview, spec),
             **settings,
         )
+    except InputError:
+        raise  # bad input of its own (a terrain CSV's crop columns): it names itself
     except (ValueError, RuntimeError) as err:
         raise InputError(f"{source}: controller.design = {c.design!r}: {err}") from None
     if design.preview is None:

@@ -20,6 +20,13 @@ All the defaults are chosen (not from the paper): a wheat crop of 0.85 m +- 0.1 
 
 A profile sampled at ``dx_m`` over ``length_m`` is made once from the seed; positions
 outside it take the nearest end (like the measured terrain).
+
+A measured field can carry its crop instead (:class:`CropProfile`, from optional columns of
+a terrain CSV, :func:`hhc.terrain.measured.read_terrain_csv`): the canopy height, the
+ground-return share and the crop density along the path, each where the file gives it. A
+density (any unit: plants/m^2, stems/m^2, kg/m^2) is standardised over the file and takes the
+place of the seeded deviation d: it sets the canopy height and the ground share through the
+same relations unless the file gives those too.
 """
 
 from __future__ import annotations
@@ -32,7 +39,62 @@ from scipy import signal
 
 from hhc.errors import check_number
 
-__all__ = ["CropLayer"]
+__all__ = ["CropLayer", "CropProfile", "MAX_CROP_HEIGHT_M"]
+
+#: Tallest canopy a crop layer may have, m (maize stands to 4 m; the schema's bound too).
+MAX_CROP_HEIGHT_M = 5.0
+
+
+@dataclass(frozen=True, eq=False)
+class CropProfile:
+    """Crop measured along the path: at ``distance_m`` (strictly increasing, m) the canopy
+    height above the ground (m), the share of returns reaching the ground (0-1) and the
+    crop density (any unit, >= 0), each None where not measured. Between the samples
+    linear, outside them the nearest end."""
+
+    distance_m: np.ndarray
+    height_m: np.ndarray | None = None
+    ground_return_share: np.ndarray | None = None
+    density: np.ndarray | None = None
+    name: str = "crop profile"
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.distance_m, dtype=float)
+        checks = (
+            ("height_m", 0.0, MAX_CROP_HEIGHT_M),
+            ("ground_return_share", 0.0, 1.0),
+            ("density", 0.0, math.inf),
+        )
+        for name, low, high in checks:
+            v = getattr(self, name)
+            if v is None:
+                continue
+            v = np.asarray(v, dtype=float)
+            if v.shape != d.shape:
+                raise ValueError(f"{self.name}: {name} has shape {v.shape}; expected {d.shape}")
+            bad = np.flatnonzero(~(np.isfinite(v) & (v >= low) & (v <= high)))
+            if bad.size:
+                i = int(bad[0])
+                raise ValueError(
+                    f"{self.name}: {name}[{i}] = {v[i]!r}; expected a value in [{low:g}, {high:g}]"
+                )
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "distance_m", d)
+
+    def standard_density(self, x_m: np.ndarray) -> np.ndarray | None:
+        """The density at ``x_m`` standardised over the profile (zero mean, unit variance;
+        0 for a constant density); None without a density."""
+        if self.density is None:
+            return None
+        rho = self.density
+        std = float(np.std(rho))
+        d = (rho - float(np.mean(rho))) / std if std > 0 else np.zeros_like(rho)
+        return np.interp(np.asarray(x_m, dtype=float), self.distance_m, d)
+
+    def at(self, name: str, x_m: np.ndarray) -> np.ndarray | None:
+        """The measured ``name`` (``height_m`` or ``ground_return_share``) at ``x_m``, or None."""
+        v = getattr(self, name)
+        return None if v is None else np.interp(np.asarray(x_m, dtype=float), self.distance_m, v)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +112,9 @@ class CropLayer:
     length_m: float = 1000.0
     dx_m: float = 0.1
     seed: int = 0
+    #: measured crop along the path (:class:`CropProfile`): where given, it replaces the
+    #: seeded height, ground share or density deviation
+    profile: CropProfile | None = None
     _x: np.ndarray = field(init=False, repr=False)
     _d: np.ndarray = field(init=False, repr=False)
 
@@ -76,15 +141,26 @@ class CropLayer:
         object.__setattr__(self, "_d", d)
 
     def density(self, x_m: np.ndarray) -> np.ndarray:
-        """Standardised crop density deviation at ``x_m`` (zero mean, unit variance)."""
+        """Standardised crop density deviation at ``x_m`` (zero mean, unit variance): the
+        profile's measured density standardised, else the seeded process."""
+        if self.profile is not None:
+            measured = self.profile.standard_density(x_m)
+            if measured is not None:
+                return measured
         return np.interp(np.asarray(x_m, dtype=float), self._x, self._d)
 
     def canopy_height_m(self, x_m: np.ndarray) -> np.ndarray:
         """Crop canopy height above the ground at ``x_m``, m (never below 0)."""
+        measured = None if self.profile is None else self.profile.at("height_m", x_m)
+        if measured is not None:
+            return measured
         return np.maximum(self.mean_height_m + self.height_std_m * self.density(x_m), 0.0)
 
     def ground_share(self, x_m: np.ndarray) -> np.ndarray:
         """Probability that a return at ``x_m`` reaches the ground."""
+        measured = None if self.profile is None else self.profile.at("ground_return_share", x_m)
+        if measured is not None:
+            return measured
         share = self.ground_return_share * (1.0 - self.density_gain * self.density(x_m))
         return np.clip(share, self.min_ground_return_share, 1.0)
 

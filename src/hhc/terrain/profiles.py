@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hhc.errors import InputError, check_number
+from hhc.terrain.crop import CropProfile
 
 __all__ = [
     "Terrain",
@@ -211,11 +212,14 @@ class SampledTerrain(Terrain):
         Elevations at those distances, m.
     name : str
         Where the profile comes from.
+    crop : CropProfile or None
+        The crop measured over it (a terrain CSV's crop columns), None: none.
     """
 
     distance_m: np.ndarray
     elevations_m: np.ndarray
     name: str = "sampled"
+    crop: CropProfile | None = None
 
     def __post_init__(self) -> None:
         d = np.array(self.distance_m, dtype=float)
