@@ -41,6 +41,15 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
+    tol: Annotated[
+        float | None,
+        typer.Option(
+            "--tol",
+            help="Choose the step from a tolerance: the largest dt_s whose estimated max "
+            "error in h (m, against the continuous loop) is <= TOL, by step doubling; sets "
+            "dt_s = auto and tol_m = TOL (dt_s = auto alone: 1e-4 m).",
+        ),
+    ] = None,
     machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
@@ -53,12 +62,13 @@ def simulate(
     overrides = {
         **machine_overrides(machine),
         **dict(parse_override(s) for s in (set_ or [])),
+        **({} if tol is None else {"dt_s": "auto", "tol_m": tol}),
     }
     spec, source = load_scenario(scenario, overrides)
     if out is not None:
         check_out_dir(out)  # before computing: writable, not a file, room
     total_steps = sum(
-        s.duration_s / s.dt_s
+        s.duration_s / s.dt_s * (9.0 if s.dt_auto else 1.0)  # auto: about 9 runs at 1 ms
         if s.experiment == "time" or s.sweep is None
         else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
@@ -195,6 +205,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
         for c in summary["cases"]:
             console.print(f"{c['name']}: {c['description']}")
     _print_plants(summary)
+    _print_steps(summary)
 
 
 def _print_plants(summary: dict[str, Any]) -> None:
@@ -205,3 +216,13 @@ def _print_plants(summary: dict[str, Any]) -> None:
     else:
         for c in summary["cases"]:
             console.print(f"plant of {c['name']}: {c.get('plant_label', c['plant'])}")
+
+
+def _print_steps(summary: dict[str, Any]) -> None:
+    """The step each case chose from its tolerance (``dt_s = "auto"``)."""
+    from hhc.sim.step_size import describe_choice
+
+    for c in summary["cases"]:
+        if c.get("step") is not None:
+            label = f"step of {c['name']}" if len(summary["cases"]) > 1 else "step"
+            console.print(f"{label}: {describe_choice(c['step'])}")

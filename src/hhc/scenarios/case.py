@@ -40,6 +40,7 @@ from hhc.scenarios.parts import (
 from hhc.scenarios.schema import Scenario
 from hhc.sim import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig, prepare
 from hhc.sim.plant import LinearPlant, NonlinearPlant, for_simulation
+from hhc.sim.step_size import StepChoice
 
 __all__ = [
     "Case",
@@ -117,6 +118,10 @@ class Case:
     design: Design | None
     basis: DesignBasis
     band_m: float
+    #: how ``step.dt_s`` was chosen (``dt_s = "auto"``), or None for a fixed step. The
+    #: variants (:meth:`with_speed`, :meth:`perturbed`) keep the step and this record: the
+    #: estimate is of the case as built.
+    step_choice: StepChoice | None = None
 
     @property
     def plant_tf(self) -> control.TransferFunction:
@@ -234,7 +239,8 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
 
     A named ``controller.design`` is designed here, once, for the case's plant model and
     delay. ``warn``: a :class:`~hhc.models.plants.PlantWarning` names machine keys the
-    plant ignores.
+    plant ignores. With ``dt_s = "auto"`` the step is chosen here, once, after the checks
+    (:func:`choose_case_step`); the case carries it in ``step`` and ``step_choice``.
 
     Examples
     --------
@@ -248,6 +254,12 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
     >>> case.with_speed(3.0).travel.speed_m_s
     3.0
     """
+    return choose_case_step(_checked_case(name, spec, source, warn=warn), source)
+
+
+def _checked_case(name: str, spec: Scenario, source: str, *, warn: bool = True) -> Case:
+    """The case with every check done and its step not yet chosen (``dt_s = "auto"``:
+    the largest candidate step, see :func:`choose_case_step`)."""
     params = machine_from_mapping(spec.machine, source=f"{source}: [machine]")
     a = spec.actuator
     actuator = ActuatorConfig.from_machine(
@@ -275,6 +287,11 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
         period_s=s.period_s, noise_std_m=s.noise_std_m, lowpass_cutoff_hz=s.lowpass_cutoff_hz
     )
     step = StepConfig(duration_s=spec.duration_s, dt_s=spec.dt_s)
+    if spec.dt_auto:  # checked against the largest candidate (the delay, the periods)
+        step = StepConfig(
+            duration_s=spec.duration_s,
+            dt_s=_step_bounds(spec, controller, actuator, sensor, design, source)[0],
+        )
     t = spec.travel
     travel = tr.Travel.from_machine(
         params,
@@ -314,6 +331,75 @@ def build_case(name: str, spec: Scenario, source: str = "scenario", *, warn: boo
     return case
 
 
+def _step_bounds(
+    spec: Scenario,
+    controller: ControllerConfig,
+    actuator: ActuatorConfig,
+    sensor: SensorConfig,
+    design: Design | None,
+    source: str,
+) -> tuple[float, float]:
+    """(largest candidate, smallest step allowed) of a case with ``dt_s = "auto"``, s:
+    candidates divide the duration, the controller's, sensor's and MPC's periods and the
+    reference step's time."""
+    from hhc.sim.step_size import step_bounds
+
+    extra = {}
+    r = spec.reference
+    if r.step_to_m is not None and r.step_at_s > 0.0:
+        extra["reference.step_at_s"] = r.step_at_s
+    if design is not None and design.mpc is not None:
+        extra["controller.mpc period"] = design.mpc.period_s
+    try:
+        return step_bounds(spec.duration_s, controller, actuator, sensor, extra_multiples=extra)
+    except InputError as err:
+        raise InputError(f"{source}: {err}") from None
+
+
+def choose_case_step(case: Case, source: str = "scenario") -> Case:
+    """The case at the step chosen from ``tol_m`` (``dt_s = "auto"``; else ``case``).
+
+    The whole time run of the case (reference, terrain, feedforward, sensor noise: what
+    :func:`hhc.scenarios.time_run.run_time` runs) is made at the candidate steps by
+    :func:`hhc.sim.step_size.choose_step`; the step found is kept in ``step`` and the record
+    in ``step_choice``.
+    """
+    spec = case.spec
+    if not spec.dt_auto or case.step_choice is not None:
+        return case
+    from hhc.scenarios.time_run import run_time
+    from hhc.sim.step_size import SWITCH_MARGIN, assumed_order, choose_step, switches
+
+    top, low = _step_bounds(spec, case.controller, case.actuator, case.sensor, case.design, source)
+    smooth = (
+        spec.terrain.kind == "flat"
+        and spec.reference.step_to_m is None
+        and (case.design is None or case.design.preview is None)
+    )
+    order = assumed_order(
+        case.controller,
+        case.actuator,
+        smooth_inputs=smooth,
+        nonlinear=isinstance(case.sim_plant, NonlinearPlant),
+    )
+
+    def at(dt_s: float) -> Case:
+        return dataclasses.replace(case, step=dataclasses.replace(case.step, dt_s=dt_s))
+
+    try:
+        choice = choose_step(
+            lambda dt: run_time(at(dt)),
+            top,
+            spec.tol,
+            max_order=order,
+            dt_min_s=low,
+            margin=SWITCH_MARGIN if switches(case.controller, case.actuator) else 1.0,
+        )
+    except InputError as err:
+        raise InputError(f"{source}, case {case.name!r}: {err}") from None
+    return dataclasses.replace(at(choice.dt_s), step_choice=choice)
+
+
 def build_cases(
     scenario: Scenario,
     source: str = "scenario",
@@ -330,7 +416,8 @@ def build_cases(
         if only not in names:
             raise InputError(f"{source}: case {only!r} not found; expected one of {names}")
         specs = [(name, spec) for name, spec in specs if name == only]
-    return [build_case(name, spec, source) for name, spec in specs]
+    checked = [_checked_case(name, spec, source) for name, spec in specs]  # all checks first
+    return [choose_case_step(case, source) for case in checked]
 
 
 def scenario_case(

@@ -55,7 +55,10 @@ class CaseResult:
             "plant": self.case.plant.kind,
             "plant_label": self.case.plant.label,
             "delay_s": self.case.actuator.delay_s,
+            "dt_s": self.case.step.dt_s,
         }
+        if self.case.step_choice is not None:  # dt_s = "auto": the step, its estimate, tol
+            out["step"] = self.case.step_choice.to_dict()
         # words and keys from the case as resolved and run (file, case, every --set)
         how = (self.case.spec, self.case.actuator.delay_s)
         run = {"speed_m_s": self.case.travel.speed_m_s, "duration_s": self.case.step.duration_s}

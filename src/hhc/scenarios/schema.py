@@ -31,7 +31,7 @@ from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.models.plants import PLANT_KINDS
 from hhc.scenarios.keys import apply_overrides, parse_override, validation_message
-from hhc.sim.config import ControllerConfig
+from hhc.sim.config import DEFAULT_TOL_M, TOL_RANGE_M, ControllerConfig, check_tol
 from hhc.terrain.crop import CropLayer
 
 __all__ = [
@@ -373,6 +373,12 @@ class ScenarioCase(_Spec):
 
 #: The value of ``duration_s`` that drives a CSV terrain to its end.
 PROFILE = "profile"
+#: The value of ``dt_s`` that chooses the step from ``tol_m`` (:mod:`hhc.sim.step_size`).
+AUTO = "auto"
+#: ``dt_s`` of a scenario with ``dt_s = "auto"`` until a case is built: the sample period of
+#: what needs one before the step is known (a CSV profile's whole-step duration, the
+#: self-measured ground of a sensor without period_s) and of the size checks, s.
+AUTO_GRID_S = 0.001
 
 
 class Scenario(_Spec):
@@ -380,6 +386,8 @@ class Scenario(_Spec):
 
     #: whether ``duration_s`` came from ``duration_s = "profile"`` (kept for the cases)
     _duration_from_profile: bool = PrivateAttr(default=False)
+    #: whether ``dt_s`` came from ``dt_s = "auto"`` (kept for the cases; see :attr:`dt_auto`)
+    _dt_auto: bool = PrivateAttr(default=False)
 
     name: str = Field(min_length=1)
     version: int = Field(ge=1)
@@ -390,7 +398,19 @@ class Scenario(_Spec):
         description='run length, s; "profile" in the file: drive a CSV terrain to its end '
         "(last distance - travel.start_m) / travel.speed_m_s",
     )
-    dt_s: PositiveFloat = 0.001
+    dt_s: PositiveFloat = Field(
+        default=0.001,
+        description='integration step, s; "auto": the largest step whose estimated max error '
+        "in h against the continuous loop is <= tol_m (step doubling over the whole run, "
+        "about 9 runs at the chosen step)",
+    )
+    tol_m: float | None = Field(
+        default=None,
+        ge=TOL_RANGE_M[0],
+        le=TOL_RANGE_M[1],
+        description=f"max error in h for dt_s = 'auto', m (unset: {DEFAULT_TOL_M:g}); only "
+        "with dt_s = 'auto'",
+    )
     band_m: PositiveFloat = 0.05
     machine: dict[str, Any] = Field(default_factory=dict)
     plant: PlantSpec = PlantSpec()
@@ -404,6 +424,17 @@ class Scenario(_Spec):
     crop: CropSpec | None = None
     vibration: VibrationSpec | None = None
     cases: list[ScenarioCase] = Field(default_factory=list)
+
+    @property
+    def dt_auto(self) -> bool:
+        """True for ``dt_s = "auto"``: the case builder chooses the step from
+        :attr:`tol` (``dt_s`` holds :data:`AUTO_GRID_S` until then)."""
+        return self._dt_auto
+
+    @property
+    def tol(self) -> float:
+        """The tolerance of ``dt_s = "auto"``: ``tol_m``, or the default, m."""
+        return DEFAULT_TOL_M if self.tol_m is None else self.tol_m
 
     def case_spec(
         self,
@@ -427,6 +458,8 @@ class Scenario(_Spec):
         base = self.model_dump(exclude={"cases"})
         if self._duration_from_profile:  # each case drives its own profile at its own speed
             base["duration_s"] = PROFILE
+        if self._dt_auto:  # each case chooses its own step
+            base["dt_s"] = AUTO
         if not self.cases:
             if not overrides:
                 return [(self.name, self)]
@@ -441,6 +474,20 @@ class Scenario(_Spec):
 
 def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a scenario mapping; bad input raises :class:`InputError` (one line)."""
+    dt = data.get("dt_s")
+    dt_auto = dt == AUTO
+    if isinstance(dt, str) and not dt_auto:
+        raise InputError(
+            f"{source}: key 'dt_s' = {dt!r}: expected a step in s (a number > 0) or 'auto' "
+            "(chosen from tol_m)"
+        )
+    if data.get("tol_m") is not None:  # the full range in the message, NaN and inf too
+        try:
+            check_tol(data["tol_m"], "key 'tol_m'")
+        except InputError as err:
+            raise InputError(f"{source}: {err}") from None
+    if dt_auto:
+        data = {**data, "dt_s": AUTO_GRID_S}
     from_profile = data.get("duration_s") == PROFILE
     if from_profile:
         data = {**data, "duration_s": _profile_duration(data, source)}
@@ -449,6 +496,17 @@ def parse_scenario(data: dict[str, Any], source: str = "scenario") -> Scenario:
     except ValidationError as err:
         raise InputError(validation_message(err, source)) from None
     scenario._duration_from_profile = from_profile
+    scenario._dt_auto = dt_auto
+    if scenario.tol_m is not None and not dt_auto:
+        raise InputError(
+            f"{source}: key 'tol_m' = {scenario.tol_m:g} with dt_s = {scenario.dt_s:g} s: "
+            "expected dt_s = 'auto' (tol_m chooses the step) or no tol_m"
+        )
+    if dt_auto and scenario.experiment != "time":
+        raise InputError(
+            f"{source}: key 'dt_s' = 'auto' with experiment = {scenario.experiment!r}: "
+            "expected a time experiment (a sine sweep's runs take a fixed dt_s in s)"
+        )
     from hhc.resources import check_scenario_size
 
     check_scenario_size(scenario, source)  # steps and samples, before anything is allocated

@@ -22,7 +22,6 @@ MEANINGS = {
     "version": "version of the scenario; a change of behaviour makes a new version",
     "description": "prose written with the file (titles use the resolved keys instead)",
     "experiment": "'time': a run over the terrain; 'sine-sweep': closed-loop sine sweeps (Fig. 9)",
-    "dt_s": "integration step of the fixed-step engine",
     "band_m": "half-width of the error band whose share outside is reported",
     "plant.kind": "published: Eq. (20); linearized: Eqs. (17)-(19); nonlinear: Eqs. (1)-(16); "
     "testbed: G/s of Fig. 5",
@@ -301,6 +300,17 @@ def scenario_rows(scenario: Any) -> list[dict[str, Any]]:
     from hhc.params.io import machine_from_mapping
 
     rows = _rows(scenario, "")
+    for row in rows:
+        if row["key"] == "dt_s":  # a number or "auto" (parsed before the schema sees it)
+            row["range"] += " or 'auto'"
+            if scenario.dt_auto:
+                row["value"] = "auto"
+                row["meaning"] += (
+                    f"; here auto: chosen when each case is built, for tol_m = {scenario.tol:g} m"
+                )
+        elif row["key"] == "tol_m" and scenario.dt_auto and row["value"] is None:
+            row["value"] = scenario.tol
+            row["meaning"] += " (here the default)"
     params = machine_from_mapping(scenario.machine, source="machine")
     for row in MachineParams.describe():
         key = row["key"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
@@ -109,6 +110,8 @@ def run_time_reported(case: Case) -> tuple[SimulationResult, dict[str, Any] | No
         band_m=case.band_m,
         feedforward_m_s=None if cmd is None else cmd[0],
     )
+    if case.step_choice is not None:  # dt_s = "auto": the step and how it was chosen
+        result = dataclasses.replace(result, step_choice=case.step_choice)
     return result, None if cmd is None else cmd[1]
 
 

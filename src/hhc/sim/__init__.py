@@ -6,7 +6,7 @@ discrete LTI controllers (:meth:`ControllerConfig.from_statespace`), plus a feed
 command (``Loop.run(feedforward_m_s=...)``).
 """
 
-from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
+from hhc.sim.config import ActuatorConfig, AutoStep, ControllerConfig, SensorConfig, StepConfig
 from hhc.sim.engine import Loop, as_plant, prepare, simulate
 from hhc.sim.kernel import numba_threads
 from hhc.sim.plant import (
@@ -25,6 +25,7 @@ __all__ = [
     "ControllerConfig",
     "SensorConfig",
     "StepConfig",
+    "AutoStep",
     "Loop",
     "prepare",
     "simulate",

@@ -13,7 +13,9 @@ Section IV: controller -> exact delay T -> plant.
 - :class:`ActuatorConfig`: Eq. (23) k_hydr and delay T, the Eq. (22) valve, limits.
 - :class:`SensorConfig`: sample period, seeded Gaussian noise, first-order low-pass; noise
   of the header's absolute vertical velocity (IMU) read by two-input LTI controllers.
-- :class:`StepConfig`: integration step, controller period, duration, divergence bound.
+- :class:`StepConfig`: integration step, duration, divergence bound.
+- :class:`AutoStep`: the same with the step chosen from a tolerance on the error in h
+  (:mod:`hhc.sim.step_size`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ __all__ = [
     "ActuatorConfig",
     "SensorConfig",
     "StepConfig",
+    "AutoStep",
+    "DEFAULT_TOL_M",
+    "TOL_RANGE_M",
+    "check_tol",
     "integer_ratio",
     "CONTROLLER_KINDS",
     "ANTI_WINDUP_KINDS",
@@ -39,6 +45,28 @@ __all__ = [
 
 CONTROLLER_KINDS = {"p": 0, "pi": 1, "pid": 2, "lti": 3}
 ANTI_WINDUP_KINDS = {"none": 0, "clamping": 1, "back-calculation": 2}
+
+#: Default tolerance of ``dt_s = "auto"``: max error in h against the continuous loop, m.
+DEFAULT_TOL_M = 1e-4
+#: Accepted tolerances, m: from the continuous reference's own accuracy to 1 m.
+TOL_RANGE_M = (1e-10, 1.0)
+
+
+def check_tol(tol_m: object, name: str = "tol_m") -> float:
+    """``tol_m`` as a float in :data:`TOL_RANGE_M`, or a one-line :class:`InputError`."""
+    lo, hi = TOL_RANGE_M
+    ok = (
+        isinstance(tol_m, (int, float))
+        and not isinstance(tol_m, bool)
+        and math.isfinite(tol_m)
+        and lo <= tol_m <= hi
+    )
+    if not ok:
+        raise InputError(
+            f"{name} = {tol_m!r}: expected a finite number from {lo:g} to {hi:g} m (the max "
+            "error in h that dt_s = 'auto' may leave)"
+        )
+    return float(tol_m)  # type: ignore[arg-type]
 
 
 def integer_ratio(name: str, period_s: float, dt_s: float) -> int:
@@ -522,3 +550,47 @@ class StepConfig:
     def n_steps(self) -> int:
         """Number of integration steps (the series have n_steps + 1 samples)."""
         return int(round(self.duration_s / self.dt_s))
+
+
+@dataclass(frozen=True)
+class AutoStep:
+    """Time stepping with the step chosen from a tolerance (:mod:`hhc.sim.step_size`).
+
+    Give it to :func:`hhc.sim.simulate` in place of a :class:`StepConfig`: the largest step
+    whose estimated max error in h (against the continuous loop, at the output samples) is
+    <= ``tol_m`` is found by step doubling over the whole run; the result carries the
+    choice as ``step_choice``.
+
+    Attributes
+    ----------
+    duration_s : float
+        Simulated time, s.
+    tol_m : float
+        Max error in h, m (default 1e-4; from 1e-10 to 1).
+    divergence_bound_m, plant_kind
+        As in :class:`StepConfig`.
+    max_dt_s : float
+        The largest step tried, s (0.05 by default).
+
+    Examples
+    --------
+    >>> from hhc.sim import AutoStep
+    >>> AutoStep(10.0).at(0.0125).n_steps
+    800
+    """
+
+    duration_s: float = 60.0
+    tol_m: float = DEFAULT_TOL_M
+    divergence_bound_m: float = 10.0
+    plant_kind: int = 0
+    max_dt_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        check_number("duration_s", self.duration_s, low=0.0, strict=True)
+        check_tol(self.tol_m)
+        check_number("divergence_bound_m", self.divergence_bound_m, low=0.0, strict=True)
+        check_number("max_dt_s", self.max_dt_s, low=0.0, strict=True)
+
+    def at(self, dt_s: float) -> StepConfig:
+        """The fixed stepping at ``dt_s``."""
+        return StepConfig(self.duration_s, dt_s, self.divergence_bound_m, self.plant_kind)

@@ -44,7 +44,7 @@ import numpy as np
 
 from hhc.errors import InputError
 from hhc.sim import kernel
-from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
+from hhc.sim.config import ActuatorConfig, AutoStep, ControllerConfig, SensorConfig, StepConfig
 from hhc.sim.plant import (
     PLANT_LINEAR_RK4,
     PLANT_LINEAR_ZOH,
@@ -571,10 +571,13 @@ def simulate(
     controller: ControllerConfig,
     actuator: ActuatorConfig | None = None,
     sensor: SensorConfig | None = None,
-    step: StepConfig | None = None,
+    step: StepConfig | AutoStep | None = None,
     **run_kwargs: object,
 ) -> SimulationResult:
     """``prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)``.
+
+    With an :class:`~hhc.sim.config.AutoStep` the step is chosen from its tolerance
+    (:func:`hhc.sim.step_size.simulate_auto`) and reported in ``result.step_choice``.
 
     Examples
     --------
@@ -585,4 +588,8 @@ def simulate(
     >>> res.diverged, round(float(res.h_m[-1]), 3)
     (False, 0.1)
     """
+    if isinstance(step, AutoStep):
+        from hhc.sim.step_size import simulate_auto
+
+        return simulate_auto(plant, controller, actuator, sensor, step, **run_kwargs)
     return prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)  # type: ignore[arg-type]

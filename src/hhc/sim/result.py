@@ -10,11 +10,14 @@ truncated at the divergence and flagged; it never carries NaN columns.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hhc.sim import kernel
+
+if TYPE_CHECKING:
+    from hhc.sim.step_size import StepChoice
 
 __all__ = ["SimulationResult", "RunMetrics", "Strikes", "BatchResult"]
 
@@ -99,6 +102,9 @@ class SimulationResult:
     heave_m : body heave v, m (nonlinear plant only, else None).
     w_abs_measured_m_s : measured absolute vertical velocity of the header tip (sampled,
         noisy), what a two-input lti controller saw, m/s (else None).
+    step_choice : how ``dt_s`` was chosen from a tolerance (``dt_s = "auto"``: the
+        :class:`~hhc.sim.step_size.StepChoice` with the step, the error estimate and the
+        tolerance), or None for a fixed step.
 
     Examples
     --------
@@ -130,6 +136,7 @@ class SimulationResult:
     theta_rad: np.ndarray | None = None
     heave_m: np.ndarray | None = None
     w_abs_measured_m_s: np.ndarray | None = None
+    step_choice: StepChoice | None = None
 
     def __post_init__(self) -> None:
         for name in self._series_names():
