@@ -444,3 +444,33 @@ def test_show_describes_auto():
     rows = {r["key"]: r for r in scenario_rows(parse_scenario(dict(SCENARIO), "test"))}
     assert rows["dt_s"]["value"] == "auto" and "'auto'" in rows["dt_s"]["range"]
     assert "tol_m" in rows["dt_s"]["meaning"] and rows["tol_m"]["value"] == 1e-5
+
+
+def test_compare_reports_each_controllers_step(capsys, tmp_path):
+    """hhc compare builds its cases the same way: each row carries its chosen step."""
+    code, out, err = run(
+        capsys,
+        "compare",
+        _toml(tmp_path),
+        "--controllers",
+        "pi-eq30",
+        "--set",
+        "tol_m=1e-5",
+        "--no-speed",
+        "--robust-runs",
+        "0",
+        "--json",
+        "--out",
+        str(tmp_path / "cmp"),
+    )
+    assert code == 0, err
+    row = json.loads(out)[0]
+    assert row["step"]["tol_m"] == 1e-5 and row["dt_s"] == row["step"]["dt_s"]
+    assert row["step"]["error_estimate_m"] <= 1e-5
+
+
+def test_prepare_refuses_an_unresolved_step():
+    from hhc.sim import prepare
+
+    with pytest.raises(InputError, match="expected a StepConfig"):
+        prepare("published", ControllerConfig(), step=AutoStep(1.0))  # type: ignore[arg-type]

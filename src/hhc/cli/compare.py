@@ -162,6 +162,11 @@ def compare(
     console.print(table)
     plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])
     console.print(f"plant: {', '.join(plants)}")
+    for c in data["controllers"]:  # dt_s = "auto": the step each controller's case chose
+        if c.get("step") is not None:
+            from hhc.sim.step_size import describe_choice
+
+            console.print(f"step of {c['name']}: {describe_choice(c['step'])}")
     console.print(
         "BW: |S| = 0 dB bandwidth of the feedback loop; DM: delay margin; p95: 95th percentile of "
         "|error|; in band: share of the run within the budget's band; hits: ground strikes; "

@@ -450,6 +450,11 @@ def prepare(
         derivative filter, a continuous sensor has noise, or the plant has direct
         feedthrough to the height.
     """
+    if isinstance(step, AutoStep):
+        raise InputError(
+            "prepare: step = AutoStep(...): expected a StepConfig (hhc.simulate chooses "
+            "the step from an AutoStep)"
+        )
     plant = as_plant(plant)
     actuator = actuator or ActuatorConfig()
     sensor = sensor or SensorConfig()

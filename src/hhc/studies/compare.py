@@ -73,6 +73,9 @@ class ControllerRow:
             "strikes": s["strikes"],
             "diverged": s["diverged"],
             "diverged_at_s": s["diverged_at_s"],
+            # the integration step, and how it was chosen with dt_s = "auto" (else None)
+            "dt_s": s["dt_s"],
+            "step": s.get("step"),
             "worst_rms_error_m": None
             if self.robustness is None
             else _finite(self.robustness.worst_rms_error_m),
