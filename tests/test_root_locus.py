@@ -45,3 +45,29 @@ def test_p_control_unstable_band():
     ):
         poles = control.feedback(k * p, 1).poles()
         assert (poles.real.max() > 0) == unstable
+
+
+def test_batched_roots_equal_python_control():
+    # Fig. 10's loci and the stability scan's rightmost pole equal python-control's
+    # root_locus_map to the last bit (same companion matrices, same LAPACK routine, same
+    # branch following), on Eq. (20), the linearized model, a plant with a zero at the
+    # origin, one with a double pole there, and a biproper one whose degree drops at k = 1
+    import control
+
+    from hhc.analysis.limits import plant_tf
+    from hhc.analysis.root_locus import rightmost_real_parts
+
+    gains = np.unique(np.concatenate([[0.0, 1.0], np.geomspace(1e-4, 1e5, 400)]))
+    for plant in (
+        plant_tf("published"),
+        plant_tf("linearized"),
+        control.tf([1, 0], [1, 3, 2, 0]),
+        control.tf([1, 1], [1, 3, 0, 0]),
+        control.tf([-1.0, 1.0], [1.0, 2.0]),
+    ):
+        theirs = np.asarray(control.root_locus_map(plant, gains).loci)
+        np.testing.assert_array_equal(root_locus(plant, (0.5,), gains).loci, theirs)
+        np.testing.assert_array_equal(rightmost_real_parts(plant, gains), theirs.real.max(axis=1))
+    rl = root_locus(published_plant())  # the default gains of Fig. 10
+    theirs = control.root_locus_map(published_plant(), rl.gains)
+    np.testing.assert_array_equal(rl.loci, np.asarray(theirs.loci))

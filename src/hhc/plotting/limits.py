@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
+from hhc.plotting.files import DPI, save_figure, save_figures
+
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.frequency import SensitivityResponse
     from hhc.analysis.limits import LimitsStudy
@@ -17,7 +19,10 @@ __all__ = [
     "plot_root_locus",
     "plot_sensitivity",
     "plot_loop_bode",
+    "root_locus_figure",
+    "sensitivity_figure",
     "save_figure",
+    "LIMITS_FIGURES",
     "write_limits_figures",
 ]
 
@@ -139,7 +144,7 @@ def plot_sensitivity(
 def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
     """Bode plot of the plant P(jw) and of the loop L(jw) of the PI of Eq. (30) with the
     exact delay (from its sensitivity, L = 1/S - 1); frequency in Hz, poles and zeros marked."""
-    fig = fig or Figure(figsize=(7.5, 6))
+    fig = fig or Figure(dpi=DPI, figsize=(7.5, 6))
     ax_mag, ax_ph = fig.subplots(2, 1, sharex=True)
     case = study.case("PI-eq30")
     f_hz = case.sensitivity.frequency_hz
@@ -170,52 +175,63 @@ def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
     return fig
 
 
-def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
-    """Save ``fig`` as ``stem``.png and ``stem``.svg in ``out_dir``; return the paths."""
-    paths = []
-    for ext in ("png", "svg"):
-        path = out_dir / f"{stem}.{ext}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        paths.append(path)
-    return paths
+def root_locus_figure(study: LimitsStudy) -> Figure:
+    """Fig. 10 of the study, laid out."""
+    fig = Figure(dpi=DPI, figsize=(7.5, 5.5))
+    plot_root_locus(study.root_locus, ax=fig.add_subplot())
+    fig.tight_layout()
+    return fig
+
+
+def sensitivity_figure(study: LimitsStudy, which: str) -> Figure:
+    """Fig. 11 (``which = "P"``: P control, no delay) or Fig. 12 (``"PI"``: PI of Eq. (30)
+    with the delay) of the study, with hhc's and the paper's bandwidths marked, laid out."""
+    from hhc import paper
+
+    if which == "P":
+        case = study.case("P-")
+        paper_bw = paper.TEXT_P_BANDWIDTH_HZ
+        title = f"Sensitivity, P control kp = {case.kp:g}, no delay (Fig. 11)"
+    else:
+        case = study.case("PI-eq30")
+        paper_bw = paper.TEXT_PI_DELAY_BANDWIDTH_HZ
+        title = f"Sensitivity, PI of Eq. (30), delay {case.delay_s:g} s (Fig. 12)"
+    fig = Figure(dpi=DPI, figsize=(7.5, 5))
+    plot_sensitivity(
+        case.sensitivity,
+        ax=fig.add_subplot(),
+        paper_bandwidth_hz=paper_bw,
+        bandwidth_hz=case.bandwidth_hz,
+        bandwidth_3db_hz=case.bandwidth_3db_hz,
+        title=title,
+    )
+    fig.tight_layout()
+    return fig
+
+
+#: The figures of ``hhc limits``, in the order they are listed.
+LIMITS_FIGURES = (
+    "fig10_root_locus",
+    "fig11_sensitivity_p",
+    "fig12_sensitivity_pi_delay",
+    "bode_plant_loop",
+)
 
 
 def write_limits_figures(study: LimitsStudy, out_dir: str | Path) -> list[Path]:
-    """Write Figs. 10, 11 and 12 of the study as PNG and SVG into ``out_dir``."""
-    from hhc import paper
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-
-    fig = Figure(figsize=(7.5, 5.5))
-    plot_root_locus(study.root_locus, ax=fig.add_subplot())
-    written += save_figure(fig, out_dir, "fig10_root_locus")
-
-    p_case, pi_case = study.case("P-"), study.case("PI-eq30")
-    for case, paper_bw, title, stem in (
-        (
-            p_case,
-            paper.TEXT_P_BANDWIDTH_HZ,
-            f"Sensitivity, P control kp = {p_case.kp:g}, no delay (Fig. 11)",
-            "fig11_sensitivity_p",
-        ),
-        (
-            pi_case,
-            paper.TEXT_PI_DELAY_BANDWIDTH_HZ,
-            f"Sensitivity, PI of Eq. (30), delay {pi_case.delay_s:g} s (Fig. 12)",
-            "fig12_sensitivity_pi_delay",
-        ),
-    ):
-        fig = Figure(figsize=(7.5, 5))
-        plot_sensitivity(
-            case.sensitivity,
-            ax=fig.add_subplot(),
-            paper_bandwidth_hz=paper_bw,
-            bandwidth_hz=case.bandwidth_hz,
-            bandwidth_3db_hz=case.bandwidth_3db_hz,
-            title=title,
-        )
-        written += save_figure(fig, out_dir, stem)
-    written += save_figure(plot_loop_bode(study), out_dir, "bode_plant_loop")
-    return written
+    """Write Figs. 10, 11 and 12 of the study and the loop's Bode plot as PNG and SVG into
+    ``out_dir`` (in parallel, see :func:`hhc.plotting.files.save_figures`); the paths in the
+    order of :data:`LIMITS_FIGURES`."""
+    builders = {
+        "fig10_root_locus": lambda: root_locus_figure(study),
+        "fig11_sensitivity_p": lambda: sensitivity_figure(study, "P"),
+        "fig12_sensitivity_pi_delay": lambda: sensitivity_figure(study, "PI"),
+        "bode_plant_loop": lambda: plot_loop_bode(study),
+    }
+    # the dearest first (two axes, then the sensitivity plots' log ticks), so that two
+    # processes finish together
+    dearest = ("bode_plant_loop", "fig11_sensitivity_p", "fig12_sensitivity_pi_delay")
+    order = [*dearest, *(s for s in LIMITS_FIGURES if s not in dearest)]
+    paths = save_figures([(stem, builders[stem]) for stem in order], out_dir)
+    rank = {stem: i for i, stem in enumerate(LIMITS_FIGURES)}
+    return sorted(paths, key=lambda p: rank[p.stem])

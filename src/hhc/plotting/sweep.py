@@ -10,12 +10,12 @@ its points, coloured by the second parameter when there is one.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.limits import save_figure
+from hhc.plotting.files import DPI, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.sweeps.runner import SweepRun
@@ -100,7 +100,9 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     paths = run.plan.spec.paths
     spec = run.plan.spec
     two_way = spec.mode == "grid" and len(paths) > 1
-    fig = fig or Figure(figsize=(14, 7) if two_way else (8, 7))
+    # a random sweep's colour bar spans both axes: the constrained layout places it
+    layout: Literal["constrained"] | None = "constrained" if spec.mode == "random" else None
+    fig = fig or Figure(dpi=DPI, figsize=(14, 7) if two_way else (8, 7), layout=layout)
     axes = fig.subplots(2, 2 if two_way else 1, squeeze=False)
     ax_bw, ax_rms = axes[0][0], axes[1][0]
     x_key = paths[0]
