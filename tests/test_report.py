@@ -311,3 +311,34 @@ def test_report_starts_with_its_provenance(report):
     assert data["hhc_version"] == __version__ and f"hhc {__version__}" in html
     assert data["command"].startswith("hhc report --out ") and data["machine_file"] is None
     assert "no machine file" in html
+
+
+def test_report_runs_a_sweep_past_the_confirmation_size_only_with_yes(
+    capsys, tmp_path, monkeypatch
+):
+    # as `hhc sweep`: more than hhc.resources.CONFIRM_SWEEP_POINTS (1e5) points need --yes;
+    # the threshold is lowered to 2 here so that a 3-point sweep stands for a large one
+    import hhc.report.study
+    import hhc.resources
+    from hhc.errors import InputError
+
+    monkeypatch.setattr(hhc.resources, "CONFIRM_SWEEP_POINTS", 2)
+    sweep = tmp_path / "three.toml"
+    sweep.write_text(
+        'name = "three"\nscenario = "paper-blocks"\ncase = "case3-combine-delay"\n'
+        '[[parameters]]\npath = "actuator.delay_s"\nvalues = [0.1, 0.2, 0.3]\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "rep"
+    code, _, err = run(capsys, "report", "--sweep", str(sweep), "--out", str(out))
+    assert code == 2 and err.count("\n") == 1, err
+    assert "3 points" in err and "pass --yes" in err and not out.exists()
+
+    # with --yes the plan is accepted; the report is stopped at its first computation
+    def planned(*args, **kwargs):
+        raise InputError("planned: the sweep was accepted")
+
+    monkeypatch.setattr(hhc.report.study, "limits_study", planned)
+    code, _, err = run(capsys, "report", "--sweep", str(sweep), "--yes", "--out", str(out))
+    assert code == 2 and "planned: the sweep was accepted" in err, err
+    assert not out.exists()

@@ -278,3 +278,65 @@ def test_bad_set_table(tmp_path, body, named):
     )
     with pytest.raises(InputError, match=named.replace(".", r"\.")):
         _plan(tmp_path, text)
+
+
+def _speed_sweep_data() -> dict:
+    row = {
+        "point": 0,
+        "travel.speed_m_s": 2.5,
+        "stable": True,
+        "diverged": False,
+        "bandwidth_hz": 0.178,
+        "bandwidth_3db_hz": 0.107,
+        "ms": 1.33,
+        "delay_margin_s": 1.21,
+        "rms_error_m": 0.0499,
+        "max_error_m": 0.1526,
+        "share_outside_band": 0.216,
+        "strikes": 0,
+    }
+    return {
+        "name": "speed",
+        "scenario": "paper-blocks",
+        "case": "case3-combine-delay",
+        "controller": "pi-eq30",
+        "parameters": ["travel.speed_m_s"],
+        "rows": [row, {**row, "point": 1, "travel.speed_m_s": 4.0}],
+    }
+
+
+def test_sweep_tables_show_the_ground_speed_in_km_h_beside_m_s(tmp_path):
+    # the terminal table (as hhc compare: a km/h column beside the speed) and the report's
+    # table (the km/h cell carries the m/s value it shows, 3.6 km/h per m/s)
+    from rich.console import Console
+
+    from hhc.cli.sweep import _table
+    from hhc.report.html import _sweep_section
+
+    console = Console(record=True, width=200)
+    console.print(_table(_speed_sweep_data()))
+    lines = console.export_text().splitlines()
+    head = next(line for line in lines if " pt " in f" {line} ")
+    assert head.split()[:3] == ["pt", "speed", "km/h"]
+    assert next(line for line in lines if line.split()[:1] == ["0"]).split()[:3] == [
+        "0",
+        "2.5",
+        "9.0",
+    ]
+    assert next(line for line in lines if line.split()[:1] == ["1"]).split()[:3] == [
+        "1",
+        "4",
+        "14.4",
+    ]
+    (tmp_path / "speed.png").write_bytes(b"not drawn here")
+    page = _sweep_section([_speed_sweep_data()], {"sweep-speed": tmp_path / "speed.png"})
+    assert "travel.speed_m_s (m/s)</th><th>(km/h)" in page.replace("\n", "")
+    assert 'data-key="rows.0.travel.speed_m_s" data-value="2.5" class="num">9.0<' in page
+    # a sweep over another key has no km/h column
+    other = _speed_sweep_data()
+    other["parameters"] = ["actuator.delay_s"]
+    for r in other["rows"]:
+        r["actuator.delay_s"] = r.pop("travel.speed_m_s")
+    console = Console(record=True, width=200)
+    console.print(_table(other))
+    assert "km/h" not in console.export_text()

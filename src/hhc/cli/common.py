@@ -77,6 +77,25 @@ NoSpeedOption = Annotated[
 ]
 
 
+#: The sweep options that ``sweep`` and ``report`` share.
+WorkersOption = Annotated[
+    int,
+    typer.Option("--workers", min=1, help="Local worker processes that run the sweep points."),
+]
+YesOption = Annotated[
+    bool,
+    typer.Option(
+        "--yes", help="Run a sweep of more than 100 000 points (its size and time are shown first)."
+    ),
+]
+
+
+def out_option(help: str) -> Any:
+    """The ``--out DIR`` option of a command that writes files (a directory, never a file);
+    ``help`` says what goes in it."""
+    return typer.Option("--out", help=help, file_okay=False)
+
+
 HeightOption = Annotated[
     float | None,
     typer.Option("--height", help="Header height set point, m (default: the machine's h_set_m)."),

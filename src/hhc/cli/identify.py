@@ -15,6 +15,8 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from hhc.cli.common import JsonOption, out_option
+
 __all__ = ["register"]
 
 console = Console()
@@ -117,12 +119,7 @@ def identify(
         Path, typer.Option("--closed-loop", help="Closed-loop multisine log.", dir_okay=False)
     ],
     out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help="Directory for machine.toml, identify.json and the figures.",
-            file_okay=False,
-        ),
+        Path, out_option("Directory for machine.toml, identify.json and the figures.")
     ] = Path("hhc-out/identify"),
     columns: Annotated[
         str | None,
@@ -150,7 +147,7 @@ def identify(
             "--figures/--no-figures", help="Write the Bode, time-fit and flow-curve figures."
         ),
     ] = True,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """Identify the valve, delay and plant (Eq. 20 structure) from the two test logs; write a machine file."""
     from hhc.errors import InputError

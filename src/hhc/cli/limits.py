@@ -19,6 +19,7 @@ from hhc.cli.common import (
     _machine,
     _print_json,
     console,
+    out_option,
 )
 from hhc.params import MachineParams
 
@@ -37,8 +38,7 @@ def limits(
         typer.Option(help="Actuator: pure delay (Eq. 23) or valve + delay (Eq. 22)."),
     ] = ActuatorChoice.delay,
     out: Annotated[
-        Path,
-        typer.Option("--out", help="Directory for Figs. 10-12 (PNG and SVG).", file_okay=False),
+        Path, out_option("Directory for Figs. 10-12 and the loop's Bode plot (PNG and SVG).")
     ] = Path("hhc-out/limits"),
     controllers: Annotated[
         str | None,

@@ -14,10 +14,13 @@ from hhc.cli.common import (
     NoSpeedOption,
     PlantChoice,
     RobustRunsOption,
+    WorkersOption,
+    YesOption,
     _controller_names,
     _machine,
     _progress,
     console,
+    out_option,
 )
 
 
@@ -62,16 +65,10 @@ def report(
             help="What-if sweep file or shipped sweep (repeatable; default delay-v1 and two-limits-v1).",
         ),
     ] = None,
-    workers: Annotated[
-        int, typer.Option("--workers", min=1, help="Worker processes for the sweeps.")
-    ] = 2,
+    workers: WorkersOption = 2,
+    yes: YesOption = False,
     out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help="Directory for report.html, report.json, figures/ and sweeps/.",
-            file_okay=False,
-        ),
+        Path, out_option("Directory for report.html, report.json, figures/ and sweeps/.")
     ] = Path("hhc-out/report"),
 ) -> None:
     """The study report: machine, limits, the paper's experiments, controllers, ground speed, what-ifs (one HTML file)."""
@@ -93,6 +90,7 @@ def report(
         speed=not no_speed,
         sweeps=tuple(sweep or DEFAULT_SWEEPS),
         workers=workers,
+        confirmed=yes,
         provenance=provenance(machine, (ctx.obj or {}).get("argv")),
     )
     stage = StagedOutput(out)  # checked before computing; replaced only when whole

@@ -15,6 +15,8 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from hhc.cli.common import JsonOption, WorkersOption, YesOption, out_option
+
 __all__ = ["register", "sweep"]
 
 #: Rows shown in the terminal table; the files hold them all.
@@ -24,29 +26,18 @@ _SHOWN_ROWS = 60
 def sweep(
     file: Annotated[str, typer.Argument(help="A sweep TOML file, or a shipped sweep (delay-v1).")],
     out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help="Directory for DIR/<name>.csv (resumable), .parquet and the figure.",
-            file_okay=False,
-        ),
+        Path, out_option("Directory for DIR/<name>.csv (resumable), .parquet and the figure.")
     ] = Path("hhc-out/sweep"),
     scheduler: Annotated[
         str | None,
         typer.Option(
-            "--scheduler", help="Run the points on a Dask distributed cluster, tcp://HOST:PORT."
+            "--scheduler",
+            help="Run the points on a Dask distributed cluster, tcp://HOST:PORT (--workers is "
+            "then ignored).",
         ),
     ] = None,
-    workers: Annotated[
-        int,
-        typer.Option("--workers", min=1, help="Local worker processes (ignored with --scheduler)."),
-    ] = 2,
-    yes: Annotated[
-        bool,
-        typer.Option(
-            "--yes", help="Run a sweep of more than 100 000 points (size and time shown first)."
-        ),
-    ] = False,
+    workers: WorkersOption = 2,
+    yes: YesOption = False,
     restart: Annotated[
         bool,
         typer.Option(
@@ -62,9 +53,7 @@ def sweep(
             dir_okay=False,
         ),
     ] = None,
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print one JSON object instead of a table.")
-    ] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """What-if sweep: limits and simulated errors over a grid or seeded random sample of scenario keys."""
     from hhc.cli.common import _progress
@@ -117,9 +106,21 @@ def _table(data: dict[str, Any]) -> Table:
         pad_edge=False,
         collapse_padding=True,
     )
+    from hhc.scenarios.describe import GROUND_SPEED_KEY, KM_H_PER_M_S
+
+    def param_heads(p: str) -> list[str]:  # the ground speed in m/s and km/h
+        head = p.rsplit(".", 1)[-1].split("_")[0]
+        return [head, "km/h"] if p == GROUND_SPEED_KEY else [head]
+
+    def param_cells(p: str, v: Any) -> list[str]:
+        shown = format(v, ".6g") if isinstance(v, float) else str(v)
+        if p != GROUND_SPEED_KEY:
+            return [shown]
+        return [shown, format(KM_H_PER_M_S * v, ".1f") if isinstance(v, (int, float)) else "-"]
+
     heads = [
         "pt",
-        *(p.rsplit(".", 1)[-1].split("_")[0] for p in data["parameters"]),
+        *(h for p in data["parameters"] for h in param_heads(p)),
         "BW Hz",
         "BW3 Hz",
         "Ms",
@@ -144,10 +145,7 @@ def _table(data: dict[str, Any]) -> Table:
         status = "DIVERGED" if r["diverged"] else "ok" if r["stable"] else "unstable"
         table.add_row(
             str(r["point"]),
-            *(
-                format(r[p], ".6g") if isinstance(r[p], float) else str(r[p])
-                for p in data["parameters"]
-            ),
+            *(c for p in data["parameters"] for c in param_cells(p, r[p])),
             num(r["bandwidth_hz"], ".3f"),
             num(r["bandwidth_3db_hz"], ".3f"),
             num(r["ms"], ".2f"),
@@ -161,6 +159,7 @@ def _table(data: dict[str, Any]) -> Table:
     caption = (
         "DIVERGED: the run diverged (diverged_at_s in the files); BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; "
         f"out: share outside the band; {', '.join(data['parameters'])} in SI units"
+        + (", the ground speed also in km/h" if GROUND_SPEED_KEY in data["parameters"] else "")
     )
     if len(data["rows"]) > _SHOWN_ROWS:
         caption += f"; first {_SHOWN_ROWS} of {len(data['rows'])} points shown, all are in the CSV and Parquet files"

@@ -58,6 +58,17 @@ def _value_tag(path: str, value: object) -> str:
     return f", {path} = {shown}" + ("" if unit is None else f" {unit}")
 
 
+def _km_h_axis(ax, key: str) -> None:
+    """A ground speed on the x axis gets km/h on a top axis (the tables show both)."""
+    from hhc.scenarios.describe import GROUND_SPEED_KEY, KM_H_PER_M_S
+
+    if key == GROUND_SPEED_KEY:
+        top = ax.secondary_xaxis(
+            "top", functions=(lambda v: v * KM_H_PER_M_S, lambda k: k / KM_H_PER_M_S)
+        )
+        top.set_xlabel("ground speed (km/h)")
+
+
 def _grid_curves(
     ax_bw, ax_rms, table, x_key: str, group_key: str | None, group_values: list
 ) -> None:
@@ -130,8 +141,9 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     for row in axes:
         for a in row:
             a.grid(True, alpha=0.3)
-    for a in axes[0]:
+    for a, key in zip(axes[0], paths[:2] if two_way else paths[:1], strict=True):
         a.set_ylabel("bandwidth (Hz)")
+        _km_h_axis(a, key)
     for a in axes[1]:
         a.set_ylabel("RMS height error (cm)")
     plan = run.plan

@@ -23,6 +23,7 @@ __all__ = ["render_html", "fmt"]
 
 from hhc.report.machine_sections import _identified_section, _machine_section, _modes_section
 from hhc.report.markup import _CSS, _Cell, _figure, _p, _table, fmt
+from hhc.scenarios.describe import GROUND_SPEED_KEY, KM_H_PER_M_S
 
 
 def _limits_section(limits: dict[str, Any], figures: dict[str, Path]) -> str:
@@ -262,6 +263,7 @@ def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Pa
                     _Cell(c["strikes"], k + "strikes", "d"),
                     worst_cell,
                     _speed_cell(c, k),
+                    _speed_km_h_cell(c, k),
                 ]
             )
         out += f"<h3>{html.escape(name)} v{cmp['version']}, {html.escape(cmp['case'])}: budget {html.escape(cmp['budget'])}</h3>"
@@ -284,6 +286,7 @@ def _comparison_section(comparisons: list[dict[str, Any]], figures: dict[str, Pa
                 "strikes",
                 "worst RMS (cm)",
                 "max speed (m/s)",
+                "(km/h)",
             ],
             rows,
         )
@@ -318,6 +321,27 @@ def _speed_cell(c: dict[str, Any], k: str) -> _Cell:
     return _Cell(v, k + "max_speed_m_s", ".2f")
 
 
+def _speed_km_h_cell(c: dict[str, Any], k: str) -> _Cell:
+    """The maximum ground speed in km/h, beside :func:`_speed_cell` (as ``hhc compare``)."""
+    v = c["max_speed_m_s"]
+    cell = _Cell(v, k + "max_speed_m_s", ".1f", KM_H_PER_M_S)
+    if v is not None and c["max_speed_capped"]:
+        cell.text = f"≥ {KM_H_PER_M_S * v:.1f}"
+    return cell
+
+
+def _param_heads(path: str) -> list[str]:
+    """A swept key's column heads: the ground speed in m/s and, beside it, km/h."""
+    return [f"{path} (m/s)", "(km/h)"] if path == GROUND_SPEED_KEY else [path]
+
+
+def _param_cells(row: dict[str, Any], k: str, path: str) -> list[_Cell]:
+    cells = [_Cell(row[path], k + path, "g")]
+    if path == GROUND_SPEED_KEY:
+        cells.append(_Cell(row[path], k + path, ".1f", KM_H_PER_M_S))
+    return cells
+
+
 def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> str:
     out = "<h2 id='whatif'>What-if curves</h2>" + _p(
         "Sweeps of hhc sweep: every point is the scenario case with the swept keys set, its loop analysed with "
@@ -335,7 +359,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
             rows.append(
                 [
                     _Cell(r["point"], k + "point", "d"),
-                    *(_Cell(r[p], k + p, "g") for p in s["parameters"]),
+                    *(c for p in s["parameters"] for c in _param_cells(r, k, p)),
                     _Cell(r["stable"], k + "stable"),
                     _Cell(r["bandwidth_hz"], k + "bandwidth_hz"),
                     _Cell(r["bandwidth_3db_hz"], k + "bandwidth_3db_hz"),
@@ -354,7 +378,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
             f"sweep-{s['name']}",
             [
                 "point",
-                *s["parameters"],
+                *(h for p in s["parameters"] for h in _param_heads(p)),
                 "stable",
                 "BW 0 dB (Hz)",
                 "BW -3 dB (Hz)",

@@ -73,6 +73,8 @@ class ReportPlan:
     speed: bool = True
     sweeps: tuple[str, ...] = DEFAULT_SWEEPS
     workers: int = 2
+    #: run a sweep of more than 1e5 points (``hhc report --yes``, as ``hhc sweep --yes``)
+    confirmed: bool = False
     #: hhc version, date, command, machine file and its SHA-256 (:mod:`hhc.report.provenance`)
     provenance: dict[str, Any] | None = None
 
@@ -138,7 +140,9 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     for name in plan.sweeps:
         sweep_spec, sweep_source = load_sweep(name)
         sweep_spec = sweep_spec.model_copy(update={"fixed": {**machine, **sweep_spec.fixed}})
-        sweeps.append(plan_sweep(sweep_spec, sweep_source))
+        sweeps.append(
+            plan_sweep(sweep_spec, sweep_source, confirmed=plan.confirmed, workers=plan.workers)
+        )
     steps = 2 + len(experiments) + len(compared) * len(plan.controllers) + len(sweeps)
     done = 0
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["describe_case", "speed_text", "KM_H_PER_M_S", "setup"]
+__all__ = ["describe_case", "speed_text", "KM_H_PER_M_S", "GROUND_SPEED_KEY", "setup"]
 
 #: km/h in one m/s.
 KM_H_PER_M_S = 3.6
+#: The scenario key of the ground speed, m/s (tables show km/h beside it).
+GROUND_SPEED_KEY = "travel.speed_m_s"
 
 
 def speed_text(speed_m_s: float) -> str:
