@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -24,3 +25,15 @@ def cli_subprocess(*args):
         capture_output=True,
         text=True,
     )
+
+
+def assert_refused(code, err, *named, out=None):
+    """Bad input as hhc promises it: exit status 2, one line ``hhc: error: ...`` on stderr
+    that names each of ``named``, no traceback, and nothing at ``out`` (when given)."""
+    assert code == 2, err
+    assert err.startswith("hhc: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for word in named:
+        assert word in err, (word, err)
+    if out is not None:
+        assert not Path(out).exists(), f"{out} was written: {err}"

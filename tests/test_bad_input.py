@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import run
+from tests.cli import assert_refused, run
 
 NOT_UTF8 = "caf\xe9".encode("latin-1")  # 0xe9: Latin-1, not UTF-8
 
@@ -241,9 +241,7 @@ def test_at_least_forty_bad_inputs():
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, files, case):
     template, words = CASES[case]
     code, _, err = run(capsys, *_args(template, files, tmp_path))
-    assert code == 2, err
-    assert err.startswith("hhc: error: ") and err.count("\n") == 1, err
-    assert words in err, err
+    assert_refused(code, err, words)
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").rglob("*.csv"))
 
 
@@ -280,5 +278,5 @@ def test_the_cli_reports_a_non_utf8_file_without_traceback(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
+    assert_refused(res.returncode, res.stderr)
     assert f"byte 0xe9 at offset {len(b'm_h_kg = 5000.0 # caf')} (line 1)" in res.stderr

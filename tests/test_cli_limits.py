@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tests.cli import cli_subprocess, run
+from tests.cli import assert_refused, cli_subprocess, run
 from tests.reference import paper_values as ref
 
 
@@ -102,17 +102,13 @@ def test_bad_machine_file_exit_2_one_line_no_output(tmp_path, content, needle):
     m.write_text(content)
     out_dir = tmp_path / "never"
     proc = cli_subprocess("limits", "--machine", str(m), "--out", str(out_dir))
-    assert proc.returncode == 2
+    assert_refused(proc.returncode, proc.stderr, needle, out=out_dir)
     assert proc.stdout == ""
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr
-    assert not out_dir.exists()
 
 
 def test_bad_option_value_exit_2(capsys):
     code, _, err = run(capsys, "limits", "--plant", "magic")
-    assert code == 2
-    assert len(err.strip().splitlines()) == 1 and "--plant" in err
+    assert_refused(code, err, "--plant")
 
 
 def test_machine_command_lists_units(capsys):

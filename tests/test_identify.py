@@ -24,7 +24,7 @@ from hhc.identify.validate import (
     simulate_pulse_log,
 )
 from hhc.params import MachineParams
-from tests.cli import cli_subprocess, run
+from tests.cli import assert_refused, cli_subprocess, run
 
 #: Not the paper combine: lighter header and body, other valve, delay 0.237 s, dead band.
 MACHINE_A = KnownMachine(
@@ -374,9 +374,7 @@ def test_bad_logs_one_line_exit_2(tmp_path, capsys):
             code, stderr = r.returncode, r.stderr
         else:
             code, _, stderr = run(capsys, *args)
-        assert code == 2, (name, stderr)
-        assert len(stderr.strip().splitlines()) == 1, (name, stderr)
-        assert "Traceback" not in stderr
+        assert_refused(code, stderr)
         assert str(path.name) in stderr or "pulse log" in stderr, (name, stderr)
         assert not (out / "machine.toml").exists()
 
@@ -642,5 +640,4 @@ def test_identified_machine_in_machine_and_model_commands(case, capsys, tmp_path
     assert code == 0 and json.loads(stdout)["identified"]["pulse_log"].endswith("pulse.csv")
     for cmd in ("linearize", "calibrate", "operating-points"):
         code, _, err = run(capsys, cmd, "--machine", str(path))
-        assert code == 2 and "identified machine" in err, (cmd, err)
-        assert len(err.strip().splitlines()) == 1
+        assert_refused(code, err, "identified machine")

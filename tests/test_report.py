@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import run
+from tests.cli import assert_refused, run
 
 #: A smaller report than the default (two controllers, two perturbation runs, no speed
 #: search, one sweep) so the test runs in well under a minute; every code path is the same.
@@ -187,9 +187,7 @@ def test_report_json_parts_are_the_commands_objects(report, capsys):
 def test_report_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, tmp_path, args, named):
     out = tmp_path / "rep"
     code, _, err = run(capsys, "report", "--out", str(out), *args)
-    assert code == 2
-    assert err.startswith("hhc: error: ") and err.count("\n") == 1 and named in err, err
-    assert not out.exists()
+    assert_refused(code, err, named, out=out)
 
 
 def test_report_machine_file_reaches_every_part(capsys, tmp_path):
@@ -331,8 +329,7 @@ def test_report_runs_a_sweep_past_the_confirmation_size_only_with_yes(
     )
     out = tmp_path / "rep"
     code, _, err = run(capsys, "report", "--sweep", str(sweep), "--out", str(out))
-    assert code == 2 and err.count("\n") == 1, err
-    assert "3 points" in err and "pass --yes" in err and not out.exists()
+    assert_refused(code, err, "3 points", "pass --yes", out=out)
 
     # with --yes the plan is accepted; the report is stopped at its first computation
     def planned(*args, **kwargs):
@@ -340,5 +337,4 @@ def test_report_runs_a_sweep_past_the_confirmation_size_only_with_yes(
 
     monkeypatch.setattr(hhc.report.study, "limits_study", planned)
     code, _, err = run(capsys, "report", "--sweep", str(sweep), "--yes", "--out", str(out))
-    assert code == 2 and "planned: the sweep was accepted" in err, err
-    assert not out.exists()
+    assert_refused(code, err, "planned: the sweep was accepted", out=out)

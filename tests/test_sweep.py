@@ -16,6 +16,7 @@ import pytest
 
 from hhc.errors import InputError
 from hhc.sweeps import LIMIT_METRICS, RUN_METRICS, load_sweep, plan_sweep, read_table, run_sweep
+from tests.cli import assert_refused
 
 GRID = """
 name = "grid4"
@@ -198,10 +199,7 @@ def test_bad_grid_input_is_one_line_exit_2_and_writes_nothing(tmp_path, case):
     if case in ("unknown path", "NaN bound"):  # the CLI too (a subprocess costs ~3 s)
         out = tmp_path / "out"
         res = _cli("sweep", str(tmp_path / "sweep.toml"), "--out", str(out))
-        assert res.returncode == 2
-        assert res.stderr.startswith("hhc: error: ") and res.stderr.count("\n") == 1, res.stderr
-        assert "Traceback" not in res.stderr
-        assert not out.exists()
+        assert_refused(res.returncode, res.stderr, out=out)
 
 
 @pytest.mark.parametrize(

@@ -19,6 +19,7 @@ from hhc.errors import InputError
 from hhc.sweeps import load_sweep, plan_sweep, read_table, run_sweep
 from hhc.sweeps.runner import connect_scheduler
 from hhc.sweeps.store import fingerprint_path, sweep_lock
+from tests.cli import assert_refused
 
 # Eq. (20) and a short block run: ~0.05 s a point, so a kill falls among many points
 SWEEP = """
@@ -190,8 +191,7 @@ def test_second_sweep_on_a_locked_output_is_refused(tmp_path):
         res = subprocess.run(
             _hhc("sweep", str(sweep), "--out", str(out)), capture_output=True, text=True
         )
-        assert res.returncode == 2, res.stderr
-        assert res.stderr.count("\n") == 1 and f"process {os.getpid()}" in res.stderr
+        assert_refused(res.returncode, res.stderr, f"process {os.getpid()}")
     assert not (out / "kill.csv").exists()
     run = run_sweep(plan, out, workers=1)  # free again
     assert run.complete
@@ -250,9 +250,7 @@ def test_a_million_point_grid_needs_yes_and_shows_size_and_time(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
-    assert "--yes" in res.stderr and "h on 2 workers" in res.stderr
-    assert not (tmp_path / "o").exists()
+    assert_refused(res.returncode, res.stderr, "--yes", "h on 2 workers", out=tmp_path / "o")
 
 
 def test_ten_million_samples_are_refused_even_with_yes(tmp_path):
@@ -288,6 +286,5 @@ def test_unreachable_scheduler_in_the_cli_is_one_line_and_writes_nothing(tmp_pat
         text=True,
         timeout=120,
     )
-    assert res.returncode == 2, res.stderr
-    assert res.stderr.startswith("hhc: error: --scheduler") and res.stderr.count("\n") == 1
+    assert_refused(res.returncode, res.stderr, "hhc: error: --scheduler")
     assert not (tmp_path / "o" / "kill.csv").exists()
