@@ -10,12 +10,12 @@ its points, coloured by the second parameter when there is one.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.limits import save_figure
+from hhc.plotting.files import DPI, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.sweeps.runner import SweepRun
@@ -56,6 +56,17 @@ def _value_tag(path: str, value: object) -> str:
     shown = format(value, "g") if isinstance(value, float) else str(value)
     unit = _unit(path) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
     return f", {path} = {shown}" + ("" if unit is None else f" {unit}")
+
+
+def _km_h_axis(ax, key: str) -> None:
+    """A ground speed on the x axis gets km/h on a top axis (the tables show both)."""
+    from hhc.scenarios.describe import GROUND_SPEED_KEY, KM_H_PER_M_S
+
+    if key == GROUND_SPEED_KEY:
+        top = ax.secondary_xaxis(
+            "top", functions=(lambda v: v * KM_H_PER_M_S, lambda k: k / KM_H_PER_M_S)
+        )
+        top.set_xlabel("ground speed (km/h)")
 
 
 def _grid_curves(
@@ -100,7 +111,9 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     paths = run.plan.spec.paths
     spec = run.plan.spec
     two_way = spec.mode == "grid" and len(paths) > 1
-    fig = fig or Figure(figsize=(14, 7) if two_way else (8, 7))
+    # a random sweep's colour bar spans both axes: the constrained layout places it
+    layout: Literal["constrained"] | None = "constrained" if spec.mode == "random" else None
+    fig = fig or Figure(dpi=DPI, figsize=(14, 7) if two_way else (8, 7), layout=layout)
     axes = fig.subplots(2, 2 if two_way else 1, squeeze=False)
     ax_bw, ax_rms = axes[0][0], axes[1][0]
     x_key = paths[0]
@@ -128,8 +141,9 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     for row in axes:
         for a in row:
             a.grid(True, alpha=0.3)
-    for a in axes[0]:
+    for a, key in zip(axes[0], paths[:2] if two_way else paths[:1], strict=True):
         a.set_ylabel("bandwidth (Hz)")
+        _km_h_axis(a, key)
     for a in axes[1]:
         a.set_ylabel("RMS height error (cm)")
     plan = run.plan

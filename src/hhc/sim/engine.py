@@ -44,7 +44,7 @@ import numpy as np
 
 from hhc.errors import InputError
 from hhc.sim import kernel
-from hhc.sim.config import ActuatorConfig, ControllerConfig, SensorConfig, StepConfig
+from hhc.sim.config import ActuatorConfig, AutoStep, ControllerConfig, SensorConfig, StepConfig
 from hhc.sim.plant import (
     PLANT_LINEAR_RK4,
     PLANT_LINEAR_ZOH,
@@ -450,6 +450,11 @@ def prepare(
         derivative filter, a continuous sensor has noise, or the plant has direct
         feedthrough to the height.
     """
+    if isinstance(step, AutoStep):
+        raise InputError(
+            "prepare: step = AutoStep(...): expected a StepConfig (hhc.simulate chooses "
+            "the step from an AutoStep)"
+        )
     plant = as_plant(plant)
     actuator = actuator or ActuatorConfig()
     sensor = sensor or SensorConfig()
@@ -485,7 +490,13 @@ def prepare(
         )
     else:
         sys = actuated(plant, valve_omega, actuator.valve_damping)
-        ad, bd, ed = discretize(sys, dt)
+        if step.plant_kind == PLANT_LINEAR_ZOH and period > 0.0:
+            ad, bd, ed = discretize(sys, dt)
+        else:
+            # the kernel takes exact ZOH steps only where a sampled controller holds its
+            # command over a whole step; skip the matrix exponential otherwise (it cost
+            # more than a whole 60 s run: OpenBLAS wakes its threads for a 6 x 6 product)
+            ad, bd, ed = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((0, 0))
         c_h = np.ascontiguousarray(sys.c_out[0], dtype=np.float64)
 
         def c(a: np.ndarray) -> np.ndarray:
@@ -571,10 +582,13 @@ def simulate(
     controller: ControllerConfig,
     actuator: ActuatorConfig | None = None,
     sensor: SensorConfig | None = None,
-    step: StepConfig | None = None,
+    step: StepConfig | AutoStep | None = None,
     **run_kwargs: object,
 ) -> SimulationResult:
     """``prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)``.
+
+    With an :class:`~hhc.sim.config.AutoStep` the step is chosen from its tolerance
+    (:func:`hhc.sim.step_size.simulate_auto`) and reported in ``result.step_choice``.
 
     Examples
     --------
@@ -585,4 +599,8 @@ def simulate(
     >>> res.diverged, round(float(res.h_m[-1]), 3)
     (False, 0.1)
     """
+    if isinstance(step, AutoStep):
+        from hhc.sim.step_size import simulate_auto
+
+        return simulate_auto(plant, controller, actuator, sensor, step, **run_kwargs)
     return prepare(plant, controller, actuator, sensor, step).run(**run_kwargs)  # type: ignore[arg-type]
