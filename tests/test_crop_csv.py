@@ -12,7 +12,7 @@ from hhc.scenarios import load_scenario
 from hhc.scenarios.case import scenario_case
 from hhc.terrain import read_terrain_csv
 from hhc.terrain.crop import CropLayer
-from tests.cli import run
+from tests.cli import assert_refused, run
 
 FIELD = (
     "# a surveyed strip with the crop measured along it\n"
@@ -166,8 +166,4 @@ def test_the_cli_refuses_a_bad_crop_csv_with_exit_2_and_no_output(capsys, tmp_pa
             "--out",
             str(out),
         )
-        assert code == 2, err
-        assert err.startswith("hhc: error: ") and err.count("\n") == 1, err
-        assert "line 3, column 'ground_return_share': value = '1.2'" in err
-        assert "Traceback" not in err
-        assert not out.exists() or not any(out.iterdir())
+        assert_refused(code, err, "line 3, column 'ground_return_share': value = '1.2'", out=out)
