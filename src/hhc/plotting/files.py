@@ -9,6 +9,7 @@ laid out: nothing is cropped at save time, so each format costs one draw.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import warnings
@@ -40,19 +41,19 @@ def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
 
 
 def worker_count(jobs: int) -> int:
-    """How many processes draw ``jobs`` figures: the CPUs this process may use, at most one
-    a figure; 1 where the platform does not fork safely (only Linux is used) or
-    ``HHC_FIGURE_WORKERS`` says so (a whole number, 1: draw in this process)."""
+    """How many processes draw ``jobs`` figures, at most one a figure: this one and one more
+    for each CPU that is idle (the CPUs this process may use less the 1-minute load
+    average: on a machine already busy, extra processes only repeat each one's start-up
+    work); ``HHC_FIGURE_WORKERS`` (a whole number, 1: draw in this process) sets it. 1
+    where the platform does not fork safely (only Linux forks here)."""
+    if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
+        return 1
     wanted = os.environ.get("HHC_FIGURE_WORKERS", "").strip()
     if wanted.isdigit() and int(wanted) > 0:
-        cpus = int(wanted)
-    elif sys.platform.startswith("linux") and hasattr(os, "sched_getaffinity"):
-        cpus = len(os.sched_getaffinity(0))
-    else:
-        cpus = 1
-    if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
-        cpus = 1
-    return max(1, min(cpus, jobs))
+        return min(int(wanted), jobs)
+    cpus = len(os.sched_getaffinity(0))
+    idle = cpus - os.getloadavg()[0]
+    return max(1, min(cpus, jobs, 1 + math.floor(idle)))
 
 
 def _draw(jobs: Sequence[FigureJob], index: int, out_dir: Path) -> None:
