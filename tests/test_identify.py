@@ -227,6 +227,28 @@ def test_cli_identify_then_limits_and_report_keys(case, capsys):
     assert lim["identified"]["pulse_log"].endswith("pulse.csv")
 
 
+def test_identify_writes_nothing_when_a_figure_fails(case, capsys, tmp_path, monkeypatch):
+    # the machine file, identify.json and the figures land together or not at all; an
+    # earlier machine file in --out stays as it was
+    machine, _, _, tmp = case
+    if machine is not MACHINE_A:
+        pytest.skip("one machine shows it")
+    import hhc.plotting.identify
+
+    def no_space(result, out):
+        raise OSError(28, "No space left on device", str(out))
+
+    monkeypatch.setattr(hhc.plotting.identify, "write_identify_figures", no_space)
+    out = tmp_path / "id"
+    out.mkdir()
+    (out / "machine.toml").write_text('name = "the old one"\n', encoding="utf-8")
+    args = ("--pulse", str(tmp / "pulse.csv"), "--closed-loop", str(tmp / "closed.csv"))
+    code, _, err = run(capsys, "identify", *args, "--out", str(out))
+    assert_refused(code, err, "No space left on device")
+    assert sorted(p.name for p in out.iterdir()) == ["machine.toml"]
+    assert (out / "machine.toml").read_text(encoding="utf-8") == 'name = "the old one"\n'
+
+
 def test_identified_machine_simulates_and_compares(case, capsys):
     """simulate and compare take the machine file: the identified plant is the simulated one."""
     _, result, _, tmp = case

@@ -153,20 +153,25 @@ def identify(
     from hhc.errors import InputError
     from hhc.identify import identify as run
     from hhc.identify.logs import parse_columns
+    from hhc.output import StagedOutput
 
     if period is not None and not period > 0:
         raise InputError(f"--period = {period!r}: expected a number > 0 s")
-    result = run(pulse, closed_loop, columns=parse_columns(columns), dbc=dbc, period_s=period)
-    data = result.to_dict()
-    machine_file = result.write_machine_file(out, name)
-    data["machine_file"] = str(machine_file)
-    if figures:
-        from hhc.plotting.identify import write_identify_figures
+    # --out is checked before the fit; its files replace the old ones only when all are written
+    with StagedOutput(out) as stage:
+        result = run(pulse, closed_loop, columns=parse_columns(columns), dbc=dbc, period_s=period)
+        data = result.to_dict()
+        machine_file = stage.moved(result.write_machine_file(stage.dir, name))
+        data["machine_file"] = str(machine_file)
+        if figures:
+            from hhc.plotting.identify import write_identify_figures
 
-        data["figures"] = [str(p) for p in write_identify_figures(result, out)]
-    (out / "identify.json").write_text(
-        json.dumps(data, indent=2, allow_nan=False), encoding="utf-8"
-    )
+            written = write_identify_figures(result, stage.dir)
+            data["figures"] = [str(p) for p in stage.final(written)]
+        (stage.dir / "identify.json").write_text(
+            json.dumps(data, indent=2, allow_nan=False), encoding="utf-8"
+        )
+        stage.commit()
     if json_out:
         typer.echo(json.dumps(data, indent=2, allow_nan=False))
         return
