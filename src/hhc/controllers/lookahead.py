@@ -340,7 +340,7 @@ def _forward_sensor_at(
     """(ground m, confidence) of a :class:`ForwardSensor` at ``query[i]`` as known at
     ``t_s[i]``: a spot whose window is not complete yet holds the newest known spot."""
     est = source.estimate(terrain, t_s, x_header_m)
-    z, _, fallback = est.at(np.asarray(query, dtype=float), t_s, source.blend_s)
+    z, _, fallback = est.at(np.asarray(query, dtype=float), t_s, source.blend_m)
     return z, fallback
 
 
@@ -456,10 +456,13 @@ def feedforward_command(
     target_abs_m: np.ndarray,
     dt_s: float,
     plant: control.TransferFunction,
-    inverse: InverseKind = "kinematic",
-    filter_s: float = 0.1,
+    inverse: InverseKind,
+    filter_s: float,
 ) -> np.ndarray:
     """Cylinder velocity command (m/s) that makes the plant's height follow ``target_abs_m``.
+
+    ``inverse`` and ``filter_s`` have no defaults here: a design's come from
+    :data:`hhc.controllers.registry.FEEDFORWARD_DEFAULTS` (through :class:`~hhc.controllers.design.Design`).
 
     ``target_abs_m[k]`` is the absolute height wanted T + :func:`feedforward_lead_s`
     seconds after sample k (the delay and the filter lag are compensated by that shift).
