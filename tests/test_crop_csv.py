@@ -167,3 +167,15 @@ def test_the_cli_refuses_a_bad_crop_csv_with_exit_2_and_no_output(capsys, tmp_pa
             str(out),
         )
         assert_refused(code, err, "line 3, column 'ground_return_share': value = '1.2'", out=out)
+
+
+def test_the_shipped_example_carries_its_crop():
+    # examples/field-crop.csv, the README's example: 100 m, canopy 0.75-1.1 m, 5-30 % ground
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "field-crop.csv"
+    terrain = read_terrain_csv(path)
+    crop = terrain.crop
+    assert terrain.distance_m[-1] == 100.0 and crop is not None and crop.density is None
+    assert crop.height_m.min() == 0.75 and crop.height_m.max() == 1.10
+    assert crop.ground_return_share.min() == 0.05 and crop.ground_return_share.max() == 0.30
