@@ -24,7 +24,7 @@ from hhc.identify.validate import (
     simulate_pulse_log,
 )
 from hhc.params import MachineParams
-from tests.cli import cli_subprocess, run
+from tests.cli import assert_refused, cli_subprocess, run
 
 #: Not the paper combine: lighter header and body, other valve, delay 0.237 s, dead band.
 MACHINE_A = KnownMachine(
@@ -227,6 +227,28 @@ def test_cli_identify_then_limits_and_report_keys(case, capsys):
     assert lim["identified"]["pulse_log"].endswith("pulse.csv")
 
 
+def test_identify_writes_nothing_when_a_figure_fails(case, capsys, tmp_path, monkeypatch):
+    # the machine file, identify.json and the figures land together or not at all; an
+    # earlier machine file in --out stays as it was
+    machine, _, _, tmp = case
+    if machine is not MACHINE_A:
+        pytest.skip("one machine shows it")
+    import hhc.plotting.identify
+
+    def no_space(result, out):
+        raise OSError(28, "No space left on device", str(out))
+
+    monkeypatch.setattr(hhc.plotting.identify, "write_identify_figures", no_space)
+    out = tmp_path / "id"
+    out.mkdir()
+    (out / "machine.toml").write_text('name = "the old one"\n', encoding="utf-8")
+    args = ("--pulse", str(tmp / "pulse.csv"), "--closed-loop", str(tmp / "closed.csv"))
+    code, _, err = run(capsys, "identify", *args, "--out", str(out))
+    assert_refused(code, err, "No space left on device")
+    assert sorted(p.name for p in out.iterdir()) == ["machine.toml"]
+    assert (out / "machine.toml").read_text(encoding="utf-8") == 'name = "the old one"\n'
+
+
 def test_identified_machine_simulates_and_compares(case, capsys):
     """simulate and compare take the machine file: the identified plant is the simulated one."""
     _, result, _, tmp = case
@@ -374,9 +396,7 @@ def test_bad_logs_one_line_exit_2(tmp_path, capsys):
             code, stderr = r.returncode, r.stderr
         else:
             code, _, stderr = run(capsys, *args)
-        assert code == 2, (name, stderr)
-        assert len(stderr.strip().splitlines()) == 1, (name, stderr)
-        assert "Traceback" not in stderr
+        assert_refused(code, stderr)
         assert str(path.name) in stderr or "pulse log" in stderr, (name, stderr)
         assert not (out / "machine.toml").exists()
 
@@ -642,5 +662,4 @@ def test_identified_machine_in_machine_and_model_commands(case, capsys, tmp_path
     assert code == 0 and json.loads(stdout)["identified"]["pulse_log"].endswith("pulse.csv")
     for cmd in ("linearize", "calibrate", "operating-points"):
         code, _, err = run(capsys, cmd, "--machine", str(path))
-        assert code == 2 and "identified machine" in err, (cmd, err)
-        assert len(err.strip().splitlines()) == 1
+        assert_refused(code, err, "identified machine")

@@ -15,6 +15,8 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from hhc.cli.common import JsonOption, out_option
+
 __all__ = ["register"]
 
 console = Console()
@@ -117,12 +119,7 @@ def identify(
         Path, typer.Option("--closed-loop", help="Closed-loop multisine log.", dir_okay=False)
     ],
     out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help="Directory for machine.toml, identify.json and the figures.",
-            file_okay=False,
-        ),
+        Path, out_option("Directory for machine.toml, identify.json and the figures.")
     ] = Path("hhc-out/identify"),
     columns: Annotated[
         str | None,
@@ -150,26 +147,31 @@ def identify(
             "--figures/--no-figures", help="Write the Bode, time-fit and flow-curve figures."
         ),
     ] = True,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """Identify the valve, delay and plant (Eq. 20 structure) from the two test logs; write a machine file."""
     from hhc.errors import InputError
     from hhc.identify import identify as run
     from hhc.identify.logs import parse_columns
+    from hhc.output import StagedOutput
 
     if period is not None and not period > 0:
         raise InputError(f"--period = {period!r}: expected a number > 0 s")
-    result = run(pulse, closed_loop, columns=parse_columns(columns), dbc=dbc, period_s=period)
-    data = result.to_dict()
-    machine_file = result.write_machine_file(out, name)
-    data["machine_file"] = str(machine_file)
-    if figures:
-        from hhc.plotting.identify import write_identify_figures
+    # --out is checked before the fit; its files replace the old ones only when all are written
+    with StagedOutput(out) as stage:
+        result = run(pulse, closed_loop, columns=parse_columns(columns), dbc=dbc, period_s=period)
+        data = result.to_dict()
+        machine_file = stage.moved(result.write_machine_file(stage.dir, name))
+        data["machine_file"] = str(machine_file)
+        if figures:
+            from hhc.plotting.identify import write_identify_figures
 
-        data["figures"] = [str(p) for p in write_identify_figures(result, out)]
-    (out / "identify.json").write_text(
-        json.dumps(data, indent=2, allow_nan=False), encoding="utf-8"
-    )
+            written = write_identify_figures(result, stage.dir)
+            data["figures"] = [str(p) for p in stage.final(written)]
+        (stage.dir / "identify.json").write_text(
+            json.dumps(data, indent=2, allow_nan=False), encoding="utf-8"
+        )
+        stage.commit()
     if json_out:
         typer.echo(json.dumps(data, indent=2, allow_nan=False))
         return
