@@ -412,17 +412,29 @@ def _outside_triangle(l_c, p):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
-    """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
+def gamma_scalar(l_c, l_ins, l_f):
+    """:func:`~hhc.models.kinematics.gamma_of_l_c` with one transcendental call: cos(gamma)
+    is the cosine c of Eq. (1) itself and sin(gamma) = sqrt((1 - c)(1 + c)) (gamma in
+    [0, pi]), where gamma_of_l_c takes acos, sin and cos. Equal to round-off."""
+    k = l_ins * l_f
+    c = (l_ins * l_ins + l_f * l_f - l_c * l_c) / (2.0 * k)
+    c = min(1.0, max(-1.0, c))
+    g = math.acos(c)
+    s = math.sqrt((1.0 - c) * (1.0 + c))
+    g1 = l_c / (k * s)
+    g2 = (1.0 - l_c * c * g1 / s) / (k * s)
+    return g, g1, g2
 
-    Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
-    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`. Where the cylinder triangle
-    of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
-    can report divergence.
-    """
+
+@numba.njit(cache=True, error_model="numpy")
+def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
+    """:func:`velocity_rhs_scalar` and :func:`tip_height_scalar` from one evaluation of the
+    linkage (the tip shares gamma and the arm angle with the dynamics): a 6-tuple, the five
+    rates then the tip height (equal to :func:`tip_height_scalar` bit for bit); all NaN where
+    the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
-        return math.nan, math.nan, math.nan, math.nan, math.nan
-    g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
+        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
+    g, g1, g2 = gamma_scalar(l_c, p[_L_INS], p[_L_F])
     beta = p[_GAMMA0] - g - th
     ang_a = th - p[_PHI_T1]
     ang_c = -(beta + p[_ZETA_H] - p[_ZETA_CGH])
@@ -457,7 +469,24 @@ def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_d
         rd0 * (-l_t1 * thd * ca - l_cgh * omega * cc)
         + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
     )
-    return l_c_dot, thd, vd, q_th + dtdth, q_v
+    ang_tip = beta + p[_ZETA_H]
+    tip = p[_H] + v + l_t1 * sa - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)
+    return l_c_dot, thd, vd, q_th + dtdth, q_v, tip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
+    """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
+
+    Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
+    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`. Where the cylinder triangle
+    of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
+    can report divergence.
+    """
+    d0, d1, d2, d3, d4, _ = velocity_rhs_tip_scalar(
+        l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p
+    )
+    return d0, d1, d2, d3, d4
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -466,7 +495,7 @@ def tip_height_scalar(l_c, th, v, p):
     the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
         return math.nan
-    g = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])[0]
+    g = gamma_scalar(l_c, p[_L_INS], p[_L_F])[0]
     ang_tip = p[_GAMMA0] - g - th + p[_ZETA_H]
     return (
         p[_H]

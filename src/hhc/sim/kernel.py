@@ -49,8 +49,13 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from hhc.models.kinematics import gamma_of_l_c
-from hhc.models.multibody import PARAM_NAMES, tip_height_scalar, velocity_rhs_scalar
+from hhc.models.multibody import (
+    PARAM_NAMES,
+    gamma_scalar,
+    tip_height_scalar,
+    velocity_rhs_scalar,
+    velocity_rhs_tip_scalar,
+)
 
 __all__ = [
     "PlantRec",
@@ -332,6 +337,24 @@ def _slope(arr, k, f, dt, left):
     return (arr[k + 1] - arr[k]) / dt
 
 
+@njit(cache=True, inline="always")
+def _lin_col(arr, j, k, f):
+    """:func:`_lin` of column ``j`` of a 2-D array (no column view)."""
+    if f == 0.0:
+        return arr[k, j]
+    if f == 1.0:
+        return arr[k + 1, j]
+    return arr[k, j] + f * (arr[k + 1, j] - arr[k, j])
+
+
+@njit(cache=True, inline="always")
+def _slope_col(arr, j, k, dt):
+    """:func:`_slope` (right slope) of column ``j`` of a 2-D array."""
+    if k + 1 >= arr.shape[0]:
+        return 0.0
+    return (arr[k + 1, j] - arr[k, j]) / dt
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rhs(P, R, k, f, x, u_p, dx):
     """dx/dt of the plant at t_k + f dt with the actual (delayed) command ``u_p``."""
@@ -534,7 +557,7 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     :func:`~hhc.models.multibody.velocity_rhs_scalar` (they do not depend on the ground).
     """
     _, thd, vd, _, _ = velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, 0.0, 0.0, 0.0, 0.0, p)
-    g, g1, _ = gamma_of_l_c(l_c, p[_P_L_INS], p[_P_L_F])
+    g, g1, _ = gamma_scalar(l_c, p[_P_L_INS], p[_P_L_F])
     ang = p[_P_GAMMA0] - g - th + p[_P_ZETA_H]
     ang_dot = -g1 * l_c_dot - thd
     return (
@@ -593,6 +616,41 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     ``u_p`` is the actual command at that time (the delayed one); with ``t0`` (no delay,
     continuous controller) the controller's own command at the stage is used instead."""
     x = y[:n]
+    if cont and P.kind == PLANT_NONLINEAR_RK4 and (P.nl[0] != 0.0 or not t0):
+        # the cylinder velocity is known before the controller's command (the valve's state,
+        # or the delayed command): one evaluation of the linkage gives the rates and the tip
+        nl = P.nl
+        valve = nl[0] != 0.0
+        dt = R.dt
+        zf = _lin_col(R.ground_w, 0, k, f)
+        zr = _lin_col(R.ground_w, 1, k, f)
+        zfd = _slope_col(R.ground_w, 0, k, dt)
+        zrd = _slope_col(R.ground_w, 1, k, dt)
+        l_c_dot = x[0] if valve else u_p
+        d0, d1, d2, d3, d4, tip = velocity_rhs_tip_scalar(
+            x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, nl[7:]
+        )
+        h = tip - _lin(R.ground_h, k, f)
+        m = h if sens_cont else meas
+        v, _, _, _, dxi, dxf, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
+        if t0:
+            u_p = v
+        dy[n] = dxi
+        dy[n + 1] = dxf
+        if valve:
+            w = nl[1]
+            zeta = nl[2]
+            dy[0] = x[1]
+            dy[1] = w * w * (u_p - x[0]) - 2.0 * zeta * w * x[1]
+        else:
+            dy[0] = 0.0
+            dy[1] = 0.0
+        dy[2] = d0
+        dy[3] = d1
+        dy[4] = d2
+        dy[5] = d3
+        dy[6] = d4
+        return
     if cont:
         h, _ = _height(P, R, k, f, x)
         m = h if sens_cont else meas
