@@ -256,10 +256,13 @@ def _case(repeats, tols, h_ref, hhc, baselines: dict) -> dict:
             )
         reached = [r["time_s"] for r in rows if r["reached"]]
         io_py = [r for r in rows if r["name"] == "input_output_response_python_rhs"]
+        n_steps = int(round((h_ref.size - 1) * OUT_DT_S / found["setting"]))
         out[f"{tol:g}"] = {
             "tol_m": tol,
             "hhc_s": hhc_s,
             "hhc_dt_s": found["setting"],
+            "hhc_n_steps": n_steps,
+            "hhc_us_per_step": hhc_s / n_steps * 1e6,  # prepare and run, per step
             "hhc_max_dev_m": _dev(h, h_ref),
             "hhc_reached": bool(found["reached"]),
             "baselines": rows,
@@ -417,6 +420,7 @@ def case_c(n_runs: int, duration_s: float, dt_s: float) -> dict:
     single = loop.run(None, terrains[0], travel)
     return {
         "runs_per_s": n_runs / batch_s,
+        "us_per_step": batch_s / (n_runs * round(duration_s / dt_s)) * 1e6,  # wall, all threads
         "n_runs": n_runs,
         "dt_s": dt_s,
         "batch_s": batch_s,

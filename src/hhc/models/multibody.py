@@ -412,21 +412,6 @@ def _outside_triangle(l_c, p):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def gamma_scalar(l_c, l_ins, l_f):
-    """:func:`~hhc.models.kinematics.gamma_of_l_c` with one transcendental call: cos(gamma)
-    is the cosine c of Eq. (1) itself and sin(gamma) = sqrt((1 - c)(1 + c)) (gamma in
-    [0, pi]), where gamma_of_l_c takes acos, sin and cos. Equal to round-off."""
-    k = l_ins * l_f
-    c = (l_ins * l_ins + l_f * l_f - l_c * l_c) / (2.0 * k)
-    c = min(1.0, max(-1.0, c))
-    g = math.acos(c)
-    s = math.sqrt((1.0 - c) * (1.0 + c))
-    g1 = l_c / (k * s)
-    g2 = (1.0 - l_c * c * g1 / s) / (k * s)
-    return g, g1, g2
-
-
-@numba.njit(cache=True, error_model="numpy")
 def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
     """:func:`velocity_rhs_scalar` and :func:`tip_height_scalar` from one evaluation of the
     linkage (the tip shares gamma and the arm angle with the dynamics): a 6-tuple, the five
@@ -434,7 +419,7 @@ def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z
     the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
         return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
-    g, g1, g2 = gamma_scalar(l_c, p[_L_INS], p[_L_F])
+    g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
     beta = p[_GAMMA0] - g - th
     ang_a = th - p[_PHI_T1]
     ang_c = -(beta + p[_ZETA_H] - p[_ZETA_CGH])
@@ -495,7 +480,7 @@ def tip_height_scalar(l_c, th, v, p):
     the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
         return math.nan
-    g = gamma_scalar(l_c, p[_L_INS], p[_L_F])[0]
+    g = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])[0]
     ang_tip = p[_GAMMA0] - g - th + p[_ZETA_H]
     return (
         p[_H]

@@ -49,9 +49,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from hhc.models.kinematics import gamma_of_l_c
 from hhc.models.multibody import (
     PARAM_NAMES,
-    gamma_scalar,
     tip_height_scalar,
     velocity_rhs_scalar,
     velocity_rhs_tip_scalar,
@@ -557,7 +557,7 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     :func:`~hhc.models.multibody.velocity_rhs_scalar` (they do not depend on the ground).
     """
     _, thd, vd, _, _ = velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, 0.0, 0.0, 0.0, 0.0, p)
-    g, g1, _ = gamma_scalar(l_c, p[_P_L_INS], p[_P_L_F])
+    g, g1, _ = gamma_of_l_c(l_c, p[_P_L_INS], p[_P_L_F])
     ang = p[_P_GAMMA0] - g - th + p[_P_ZETA_H]
     ang_dot = -g1 * l_c_dot - thd
     return (
