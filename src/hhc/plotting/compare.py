@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI, save_figures
+from hhc.plotting.files import new_figure, save_figures
 from hhc.plotting.simulation import time_run
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -26,7 +26,7 @@ def _where(cmp: Comparison) -> str:
 
 def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
     """Target and header height (top) and height error (bottom) of every controller."""
-    fig = fig or Figure(dpi=DPI, figsize=(10, 7))
+    fig = fig or new_figure(figsize=(10, 7))
     ax_h, ax_e = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
     first = time_run(cmp.rows[0].run)
     ax_h.plot(
@@ -59,7 +59,7 @@ def plot_traces(cmp: Comparison, fig: Figure | None = None) -> Figure:
 
 def plot_error_distribution(cmp: Comparison, fig: Figure | None = None) -> Figure:
     """Histogram (probability density) of the height error per controller, in cm."""
-    fig = fig or Figure(dpi=DPI, figsize=(8.5, 5))
+    fig = fig or new_figure(figsize=(8.5, 5))
     ax = fig.add_subplot()
     errors = [100 * time_run(row.run).error_m for row in cmp.rows]
     span = max(float(np.max(np.abs(e))) for e in errors) if errors else 1.0
@@ -81,7 +81,7 @@ def plot_error_distribution(cmp: Comparison, fig: Figure | None = None) -> Figur
 
 def plot_speed_error(cmp: Comparison, fig: Figure | None = None) -> Figure:
     """Share of distance outside the band and RMS error against ground speed."""
-    fig = fig or Figure(dpi=DPI, figsize=(10, 4.8))
+    fig = fig or new_figure(figsize=(10, 4.8))
     ax_s, ax_r = fig.subplots(1, 2)
     for i, row in enumerate(cmp.rows):
         if row.speed is None:

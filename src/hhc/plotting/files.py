@@ -15,10 +15,11 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["DPI", "FORMATS", "save_figure", "save_figures", "worker_count"]
+__all__ = ["DPI", "FORMATS", "new_figure", "save_figure", "save_figures", "worker_count"]
 
 #: The formats every figure is written in.
 FORMATS = ("png", "svg")
@@ -28,6 +29,17 @@ FORMATS = ("png", "svg")
 DPI = 150
 
 FigureJob = tuple[str, Callable[[], Figure]]
+
+
+def new_figure(**kwargs: Any) -> Figure:
+    """A :class:`~matplotlib.figure.Figure` at :data:`DPI` (``kwargs`` as Figure takes them)
+    on an Agg canvas of its own: its layout pass and its PNG draw then share one renderer,
+    and with it the measured text (5 % of the drawing time of ``hhc limits``)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(dpi=DPI, **kwargs)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:

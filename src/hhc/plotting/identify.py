@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI, save_figures
+from hhc.plotting.files import new_figure, save_figures
 
 __all__ = ["bode_figure", "time_fit_figure", "flow_curve_figure", "write_identify_figures"]
 
@@ -18,7 +18,7 @@ def bode_figure(result: Any) -> Figure:
     frf = result.plant.frf
     f = frf.frequency_hz
     g = frf.response
-    fig = Figure(dpi=DPI, figsize=(7.5, 6.5))
+    fig = new_figure(figsize=(7.5, 6.5))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     ff = np.geomspace(f.min() * 0.8, f.max() * 1.2, 800)
     model = result.plant.response(ff)
@@ -50,7 +50,7 @@ def bode_figure(result: Any) -> Figure:
 
 def time_fit_figure(result: Any) -> Figure:
     pf, vf = result.plant, result.valve
-    fig = Figure(dpi=DPI, figsize=(11, 6.5))
+    fig = new_figure(figsize=(11, 6.5))
     axes = fig.subplots(2, 2, gridspec_kw={"height_ratios": [3, 1]})
     t = pf.t_s
     sel = t <= t[0] + 30.0 if t.size else slice(None)
@@ -82,7 +82,7 @@ def time_fit_figure(result: Any) -> Figure:
 def flow_curve_figure(result: Any) -> Figure:
     vf = result.valve
     unit = vf.command_unit or "command unit"
-    fig = Figure(dpi=DPI, figsize=(6.5, 4.5))
+    fig = new_figure(figsize=(6.5, 4.5))
     ax = fig.subplots()
     u = np.array([p.command for p in vf.flow])
     v = np.array([p.velocity_m_s for p in vf.flow])

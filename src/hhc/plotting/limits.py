@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI, save_figure, save_figures
+from hhc.plotting.files import new_figure, save_figure, save_figures
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.frequency import SensitivityResponse
@@ -144,7 +144,7 @@ def plot_sensitivity(
 def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
     """Bode plot of the plant P(jw) and of the loop L(jw) of the PI of Eq. (30) with the
     exact delay (from its sensitivity, L = 1/S - 1); frequency in Hz, poles and zeros marked."""
-    fig = fig or Figure(dpi=DPI, figsize=(7.5, 6))
+    fig = fig or new_figure(figsize=(7.5, 6))
     ax_mag, ax_ph = fig.subplots(2, 1, sharex=True)
     case = study.case("PI-eq30")
     f_hz = case.sensitivity.frequency_hz
@@ -177,7 +177,7 @@ def plot_loop_bode(study: LimitsStudy, fig: Figure | None = None) -> Figure:
 
 def root_locus_figure(study: LimitsStudy) -> Figure:
     """Fig. 10 of the study, laid out."""
-    fig = Figure(dpi=DPI, figsize=(7.5, 5.5))
+    fig = new_figure(figsize=(7.5, 5.5))
     plot_root_locus(study.root_locus, ax=fig.add_subplot())
     fig.tight_layout()
     return fig
@@ -196,7 +196,7 @@ def sensitivity_figure(study: LimitsStudy, which: str) -> Figure:
         case = study.case("PI-eq30")
         paper_bw = paper.TEXT_PI_DELAY_BANDWIDTH_HZ
         title = f"Sensitivity, PI of Eq. (30), delay {case.delay_s:g} s (Fig. 12)"
-    fig = Figure(dpi=DPI, figsize=(7.5, 5))
+    fig = new_figure(figsize=(7.5, 5))
     plot_sensitivity(
         case.sensitivity,
         ax=fig.add_subplot(),

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI
+from hhc.plotting.files import new_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.analysis.operating_points import OperatingPointStudy
@@ -19,7 +19,7 @@ def plot_operating_points(study: OperatingPointStudy, fig: Figure | None = None)
     """Four panels against header height (m): mode frequencies (Hz), damping ratios,
     plant gains, and the bandwidth of the PI of Eq. (30) with the delay (Hz)."""
     if fig is None:
-        fig = Figure(dpi=DPI, figsize=(10, 7.5))
+        fig = new_figure(figsize=(10, 7.5))
     axes = fig.subplots(2, 2, sharex=True)
     h = np.asarray(study.heights_m)
     n_p = min(len(p) for p in study.poles)

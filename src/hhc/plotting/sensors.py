@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI, save_figures
+from hhc.plotting.files import new_figure, save_figures
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.studies.sensors import SensorStudy
@@ -17,7 +17,7 @@ __all__ = ["plot_ground_extraction", "plot_vibration_rejection", "write_sensor_f
 
 def plot_ground_extraction(study: SensorStudy, fig: Figure | None = None) -> Figure:
     """The lidar's returns on the crop, the true ground and the extracted grounds (30 m)."""
-    fig = fig or Figure(dpi=DPI, figsize=(10, 5.5))
+    fig = fig or new_figure(figsize=(10, 5.5))
     ax_all, ax_zoom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1.3]})
     e = study.extraction
     for ax in (ax_all, ax_zoom):
@@ -49,7 +49,7 @@ def plot_ground_extraction(study: SensorStudy, fig: Figure | None = None) -> Fig
 
 def plot_vibration_rejection(study: SensorStudy, fig: Figure | None = None) -> Figure:
     """PSD of the self-measured ground's error without vibration, with it and notched."""
-    fig = fig or Figure(dpi=DPI, figsize=(8, 4.5))
+    fig = fig or new_figure(figsize=(8, 4.5))
     ax = fig.subplots()
     s, v = study.spectra, study.vibration
     f = s["frequency_hz"]

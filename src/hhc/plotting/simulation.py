@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI
+from hhc.plotting.files import new_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.scenarios.runner import CaseResult, ScenarioResult
@@ -35,7 +35,7 @@ def plot_runs(
 ) -> Figure:
     """Fig. 15 style: the target (ground + set point) and each run's header tip height
     against time, the height error below, and the cylinder velocity at the bottom."""
-    fig = fig or Figure(dpi=DPI, figsize=(10, 8))
+    fig = fig or new_figure(figsize=(10, 8))
     ax_h, ax_e, ax_v = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.3, 1]})
     first = runs[0][1]
     ax_h.plot(first.t_s, first.ground_m, color="0.45", lw=1.2, label="ground under the header tip")
@@ -80,7 +80,7 @@ def plot_time_cases(cases: list[CaseResult], fig: Figure | None = None, title: s
 
 def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> Figure:
     """Fig. 7 style: reference, header height and the dead-zone band; valve current below."""
-    fig = fig or Figure(dpi=DPI, figsize=(9, 6.5))
+    fig = fig or new_figure(figsize=(9, 6.5))
     ax_h, ax_i = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     r = time_run(case)
     dz = case.case.controller.dead_zone_m
@@ -112,7 +112,7 @@ def plot_step(case: CaseResult, fig: Figure | None = None, title: str = "") -> F
 
 def plot_sweep(case: CaseResult, fig: Figure | None = None, title: str = "") -> Figure:
     """Fig. 9 style: closed-loop magnitude and phase against frequency in Hz."""
-    fig = fig or Figure(dpi=DPI, figsize=(8.5, 7))
+    fig = fig or new_figure(figsize=(8.5, 7))
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     s = sine_sweep(case)
     ax_m.semilogx(

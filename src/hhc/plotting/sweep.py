@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from matplotlib.figure import Figure
 
-from hhc.plotting.files import DPI, save_figure
+from hhc.plotting.files import new_figure, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from hhc.sweeps.runner import SweepRun
@@ -113,7 +113,7 @@ def plot_sweep(run: SweepRun, fig: Figure | None = None) -> Figure:
     two_way = spec.mode == "grid" and len(paths) > 1
     # a random sweep's colour bar spans both axes: the constrained layout places it
     layout: Literal["constrained"] | None = "constrained" if spec.mode == "random" else None
-    fig = fig or Figure(dpi=DPI, figsize=(14, 7) if two_way else (8, 7), layout=layout)
+    fig = fig or new_figure(figsize=(14, 7) if two_way else (8, 7), layout=layout)
     axes = fig.subplots(2, 2 if two_way else 1, squeeze=False)
     ax_bw, ax_rms = axes[0][0], axes[1][0]
     x_key = paths[0]
