@@ -12,7 +12,7 @@ from hhc.scenarios import load_scenario
 from hhc.scenarios.case import scenario_case
 from hhc.terrain import read_terrain_csv
 from hhc.terrain.crop import CropLayer
-from tests.cli import run
+from tests.cli import assert_refused, run
 
 FIELD = (
     "# a surveyed strip with the crop measured along it\n"
@@ -166,8 +166,16 @@ def test_the_cli_refuses_a_bad_crop_csv_with_exit_2_and_no_output(capsys, tmp_pa
             "--out",
             str(out),
         )
-        assert code == 2, err
-        assert err.startswith("hhc: error: ") and err.count("\n") == 1, err
-        assert "line 3, column 'ground_return_share': value = '1.2'" in err
-        assert "Traceback" not in err
-        assert not out.exists() or not any(out.iterdir())
+        assert_refused(code, err, "line 3, column 'ground_return_share': value = '1.2'", out=out)
+
+
+def test_the_shipped_example_carries_its_crop():
+    # examples/field-crop.csv, the README's example: 100 m, canopy 0.75-1.1 m, 5-30 % ground
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "field-crop.csv"
+    terrain = read_terrain_csv(path)
+    crop = terrain.crop
+    assert terrain.distance_m[-1] == 100.0 and crop is not None and crop.density is None
+    assert crop.height_m.min() == 0.75 and crop.height_m.max() == 1.10
+    assert crop.ground_return_share.min() == 0.05 and crop.ground_return_share.max() == 0.30
