@@ -98,3 +98,27 @@ def test_bad_settings():
         TerrainMap(resolution_m=0.0)
     with pytest.raises(ValueError, match="inverse"):
         feedforward_command(np.zeros(10), DT, published_plant(), "magic", 0.1)
+
+
+@pytest.mark.parametrize("dt_s", [1e-3, 2.5e-4, 1e-4])
+def test_full_inverse_matches_the_continuous_filter_at_any_step(dt_s):
+    # the discrete inverse is the continuous filter P(s)^-1 / (tau s + 1)^2 of the
+    # nonlinear combine's linearization (its pitch and bounce pairs lightly damped), run
+    # on a ramped target; the reference is python-control's exact response of the
+    # continuous filter (a different discretisation: input linear between samples).
+    # Tustin's error is second order in the step: measured 1.3e-5 of the peak at 1 ms and
+    # 1.3e-7 at 0.1 ms; the bound is 1e-4 of the peak. The polynomial form this replaced was
+    # 2 % off at 1 ms and unstable below 0.3 ms
+    from hhc.models.plants import make_plant
+    from hhc.params import MachineParams
+
+    plant = make_plant("nonlinear", MachineParams(), warn=False).tf
+    tau = 0.1
+    t = np.arange(int(round(12.0 / dt_s)) + 1) * dt_s
+    target = 0.2 + 0.1 * np.clip(t - 2.0, 0.0, 1.0) - 0.1 * np.clip(t - 6.0, 0.0, 1.0)
+    u = feedforward_command(target, dt_s, plant, "full", tau)
+    lag = control.tf([tau, 1.0], [1.0])
+    inverse = control.minreal(1 / (plant * lag * lag), verbose=False)
+    ref = control.forced_response(control.ss(inverse), t, target - target[0]).outputs
+    peak = np.abs(ref).max()
+    assert np.abs(u - ref).max() <= 1e-4 * peak

@@ -488,9 +488,12 @@ def feedforward_command(
         f_num, f_den = den, np.polymul(num, np.polymul(lag, lag))
     else:
         raise ValueError(f"inverse = {inverse!r}: expected 'kinematic' or 'full'")
-    b, a, _ = signal.cont2discrete((f_num, f_den), dt_s, method="bilinear")
-    b = np.atleast_1d(np.squeeze(b))
+    # bilinear map of the poles and zeros, run as second-order sections: a polynomial
+    # (b, a) of this order has its poles crowd z = 1 as dt_s falls and loses them to
+    # round-off (2 % off at 1 ms and unstable below 0.3 ms on the paper combine)
+    z, p, k = signal.tf2zpk(f_num, f_den)
+    sos = signal.zpk2sos(*signal.bilinear_zpk(z, p, k, 1.0 / dt_s))
     target = np.asarray(target_abs_m, dtype=float)
     # start from rest at the first target so the filter sees no initial step
-    zi = signal.lfilter_zi(b, a) * target[0]
-    return signal.lfilter(b, a, target, zi=zi)[0]
+    zi = signal.sosfilt_zi(sos) * target[0]
+    return signal.sosfilt(sos, target, zi=zi)[0]
