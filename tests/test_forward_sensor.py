@@ -147,8 +147,8 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
     # lidar look-ahead and MPC on field-iso-c (v2, 90 s) over a crop
     # with 20 % ground returns: with 10 % dropouts in gaps up to 1 s the RMS error grows by
     # <= 50 % (measured +10 % and +11 %), and the run reports its share of time in fallback
-    # (measured 12 % and 6 %: the held stretches, widened to the windows overlapping a gap,
-    # where the preview reaches them before they are seen past; the MPC reads its preview
+    # (measured 14 % and 10 %: the time the preview reads a held stretch, widened to the
+    # windows overlapping a gap, reached before it is seen past; the MPC reads its preview
     # at a shorter horizon)
     _, clean, lossy = dropout_runs
     assert clean["fallback_share"] == 0.0

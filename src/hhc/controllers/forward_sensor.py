@@ -161,7 +161,8 @@ class GroundEstimate:
         lost stretch, and it starts and ends with zero slope). Confidence may fall at once
         (a held value is continuous with the ground before it); it recovers at a rate
         bounded in travel distance. In fallback: the spot's window is not complete yet, or
-        the spot is in a fallback stretch whose fill is not known yet."""
+        the spot is in a fallback stretch (widened to its edges) whose fill is not known
+        yet: the read is a held value."""
         query_m = np.asarray(query_m, dtype=float)
         t_s = np.asarray(t_s, dtype=float)
         newest = np.clip(np.searchsorted(self.known_at_s, t_s + 1e-12, side="right") - 1, 0, None)
@@ -180,7 +181,7 @@ class GroundEstimate:
                 length = np.maximum(blend_m, self.stretch_m[j[switch]])
                 z = z - _fading_offsets(travel, switch, jump, length)
         conf = np.interp(q, self.x_m, self.confidence)
-        fallback = late | ((self.confidence[j] < FALLBACK_CONFIDENCE) & ~known)
+        fallback = late | (~known & (self.stretch_m[j] > 0))  # reading a held value
         return z, conf, fallback
 
     def error_rms_m(self, terrain: Terrain, x_min_m: float, x_max_m: float) -> float:
