@@ -56,6 +56,38 @@ def test_the_velocity_and_stroke_limits_hold():
     assert np.max(np.abs(np.cumsum(free.command_m_s) * TS)) > 0.02  # the bound did bind
 
 
+def test_an_unsolved_qp_is_not_used_and_is_counted():
+    # OSQP's iterate when it stops short of convergence (an iteration budget, as an ECU
+    # has) can break the velocity limit it was to keep: with 25 iterations per solve the
+    # old code commanded 30.6 mm/s on this ground against 30 mm/s, with 5, 41 mm/s. A plan
+    # is used only when OSQP reports it solved; otherwise the last solved plan goes on.
+    # Ground (not the blocks): a 0.7 Hz sine plus a 0.23 Hz square wave, under the
+    # 0.03 m/s limit and a +-2 cm stroke. Tolerances: OSQP's eps_abs (1e-7) on the
+    # velocity, 1e-4 m on the stroke as in the test above.
+    p = published_plant()
+    limit, settings = 0.03, MpcSettings(velocity_share=1.0)
+
+    def ground(tt):
+        return 0.04 * np.sin(2 * np.pi * 0.7 * tt) + 0.03 * np.sign(np.sin(2 * np.pi * 0.23 * tt))
+
+    def run_with(max_iter):
+        mpc = PreviewMpc(p, 0.3, TS, settings, limit, stroke_m=(-0.02, 0.02), max_iter=max_iter)
+        t = np.arange(1000) * TS
+        horizons = mpc.n_delay * TS + (np.arange(mpc.n) + 1) * mpc.step_s
+        return mpc.run(ground(t[:, None] + horizons[None, :]))
+
+    full = run_with(4000)
+    assert full.n_unsolved == 0 and full.n_bound > 0
+    for budget in (5, 25):
+        short = run_with(budget)
+        assert short.n_unsolved > 100  # the budget does bite
+        assert np.max(np.abs(short.command_m_s)) <= limit + 1e-7
+        stroke = np.cumsum(short.command_m_s) * TS
+        assert stroke.max() <= 0.02 + 1e-4 and stroke.min() >= -0.02 - 1e-4
+    with pytest.raises(ValueError, match="max_iter"):
+        PreviewMpc(p, 0.3, TS, settings, limit, max_iter=0)
+
+
 def test_solve_times_are_reported_for_every_controller_sample():
     # the run reports the thread CPU time and the wall time of every solve (the
     # real-time figures are measured by benchmarks/mpc_solve.py, not asserted here)

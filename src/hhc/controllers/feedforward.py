@@ -73,7 +73,8 @@ def preview_series(
     and the feedback alone acts, :func:`~hhc.controllers.lookahead.preview_fallback`; the
     RMS of its extracted ground against the true ground), and for the MPC
     ``mpc_solve_{median,p99,max}_s`` (thread CPU time per QP), ``mpc_wall_*`` (wall-clock;
-    on a shared machine it includes preemption) and ``mpc_bound_share``.
+    on a shared machine it includes preemption), ``mpc_bound_share`` and ``mpc_unsolved_n``
+    (the QPs OSQP did not report solved, where the last solved plan went on).
     """
     info: dict[str, Any] = {}
     t = np.asarray(t_s, dtype=float)
@@ -244,4 +245,5 @@ def _mpc_series(
     for key, value in run.wall_stats().items():
         info[f"mpc_wall_{key}"] = value
     info["mpc_bound_share"] = run.n_bound / max(1, samples.size)
+    info["mpc_unsolved_n"] = run.n_unsolved
     return np.repeat(run.command_m_s, every)[: t.size]

@@ -15,7 +15,13 @@ earlier instead. :class:`PreviewMpc` is a linear MPC on the delayed design model
 - constraints: |u_j| <= the velocity limit and the cylinder stroke within its range
   (the stroke integrates the commands);
 - solved with OSQP at every controller period, warm-started from the previous solution
-  (the QP's matrices are fixed; only q and the stroke bounds change, so it is set up once).
+  (the QP's matrices are fixed; only q and the stroke bounds change, so it is set up once);
+- a plan is used only when OSQP reports it solved: an unconverged ADMM iterate (an
+  iteration budget reached, an inaccurate or infeasible QP) can break the velocity limit
+  it was meant to keep (a budget of 25 iterations gave 30.6 mm/s against a 30 mm/s limit,
+  of 5 iterations 41 mm/s). Otherwise the last solved plan goes on (the command it planned
+  for this instant; it kept the limits), and past its end the command rests at 0 (the
+  feedback alone acts); :attr:`MpcRun.n_unsolved` counts those samples.
 
 ``constrained = False`` gives the unconstrained LQ-preview controller of the same cost,
 u = -H^-1 g (one matrix-vector product): the check that the QP solves the same problem
@@ -96,13 +102,15 @@ class MpcSettings:
 
 @dataclass(frozen=True, eq=False)
 class MpcRun:
-    """Commands at the controller samples (m/s), the QP solve times (s) and how many
-    samples had a constraint active (the command at a bound)."""
+    """Commands at the controller samples (m/s), the QP solve times (s), how many
+    samples had a constraint active (the command at a bound) and how many QPs OSQP did
+    not report solved (the last solved plan went on instead, see the module docstring)."""
 
     command_m_s: np.ndarray
     solve_time_s: np.ndarray
     wall_time_s: np.ndarray
     n_bound: int
+    n_unsolved: int = 0
 
     def solve_stats(self) -> dict[str, float]:
         """Median, 99th percentile and maximum of the solve's thread CPU time, s."""
@@ -135,6 +143,8 @@ class PreviewMpc:
     settings : :class:`MpcSettings`.
     velocity_limit_m_s : the actuator's velocity limit (inf: none).
     stroke_m : (lowest, highest) cylinder stroke from the starting length, m.
+    max_iter : OSQP's iteration budget per solve (an ECU's real-time budget; a solve that
+        reaches it is not used, see the module docstring).
     """
 
     def __init__(
@@ -145,8 +155,11 @@ class PreviewMpc:
         settings: MpcSettings,
         velocity_limit_m_s: float = math.inf,
         stroke_m: tuple[float, float] = (-math.inf, math.inf),
+        max_iter: int = 4000,
     ) -> None:
         check_number("period_s", period_s, low=0.0, strict=True)
+        if max_iter < 1:
+            raise ValueError(f"max_iter = {max_iter!r}: expected at least 1 iteration")
         check_number("delay_s", delay_s, low=0.0)
         self.settings = settings
         self.period_s = period_s
@@ -211,7 +224,7 @@ class PreviewMpc:
                 eps_abs=1e-7,
                 eps_rel=1e-6,
                 polishing=False,
-                max_iter=4000,
+                max_iter=max_iter,
             )
             self._qp = qp
             self._vl = vl
@@ -242,29 +255,39 @@ class PreviewMpc:
         times = np.zeros(n_k)
         walls = np.zeros(n_k)
         n_bound = 0
-        prev_sol = None
+        n_unsolved = 0
+        plan: np.ndarray | None = None  # the last solved plan and the sample it was solved at
+        k_plan = 0
         for k in range(n_k):
             tic, cpu = time.perf_counter(), time.thread_time()
             x_t = self.phi @ x + self.psi @ buf if self.n_delay else x
             grad = self.g.T @ (self.f @ x_t - r_all[k]) - self._w * self._d0 * u_last
             if self._qp is None:
-                u = -self.h_inv @ grad
+                u0 = -float(self.h_inv[0] @ grad)
             else:
                 # the stroke the commands in the delay line will still add, then the plan's
                 stroke_future = stroke + self.period_s * float(buf.sum())
                 lo, hi = self._bounds(stroke_future, self._vl)
                 self._qp.update(q=grad, l=lo, u=hi)
-                if prev_sol is not None:
-                    # shift the previous plan by one controller period (it is still near)
-                    self._qp.warm_start(x=prev_sol)
+                if plan is not None:
+                    # the last solved plan (a controller period or more old, on a grid of
+                    # block periods: still near)
+                    self._qp.warm_start(x=plan)
                 res = self._qp.solve(raise_error=False)
-                u = res.x
-                if u is None or not np.all(np.isfinite(u)):
-                    u = np.clip(-self.h_inv @ grad, -self._vl, self._vl)
-                prev_sol = u
+                if (
+                    res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
+                    and res.x is not None
+                    and np.all(np.isfinite(res.x))
+                ):
+                    plan, k_plan = np.array(res.x, dtype=float), k
+                    u0 = float(plan[0])
+                else:
+                    # not solved: the last solved plan goes on, past its end the command rests
+                    n_unsolved += 1
+                    j = (k - k_plan) // self.block
+                    u0 = float(plan[j]) if plan is not None and j < self.n else 0.0
             times[k] = time.thread_time() - cpu
             walls[k] = time.perf_counter() - tic
-            u0 = float(u[0])
             if math.isfinite(self.v_lim) and abs(u0) >= self.v_lim * (1 - 1e-3):
                 n_bound += 1
             out[k] = u0
@@ -276,4 +299,4 @@ class PreviewMpc:
                 buf[-1] = u0
             stroke += self.period_s * applied
             u_last = u0
-        return MpcRun(out, times, walls, n_bound)
+        return MpcRun(out, times, walls, n_bound, n_unsolved)

@@ -59,7 +59,8 @@ class ControllerRow:
             "max_error_m": s["max_error_m"],
             "share_outside_band": s["share_outside_band"],
             "share_in_band": s["share_in_band"],
-            # a forward sensor's fallback and ground error, an MPC's solve times (else None)
+            # a forward sensor's fallback and ground error, an MPC's solve times and the
+            # QPs OSQP did not solve (else None)
             **{
                 k: s.get(k)
                 for k in (
@@ -68,6 +69,7 @@ class ControllerRow:
                     "mpc_solve_median_s",
                     "mpc_solve_p99_s",
                     "mpc_solve_max_s",
+                    "mpc_unsolved_n",
                 )
             },
             "strikes": s["strikes"],
