@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 
 from hhc.controllers.registry import describe_designs, design_names
-from hhc.params import MachineParams, load_machine
+
+if TYPE_CHECKING:  # hhc.params (pydantic) is imported when a command runs: not for --help
+    from hhc.params import MachineParams
 
 console = Console()
 
@@ -103,6 +105,8 @@ HeightOption = Annotated[
 
 
 def _machine(path: Path | None) -> MachineParams:
+    from hhc.params import MachineParams, load_machine
+
     return load_machine(path) if path is not None else MachineParams()
 
 
@@ -186,6 +190,8 @@ def machine_overrides(path: Path | None) -> dict[str, Any]:
     if path is None:
         return {}
     import tomllib
+
+    from hhc.params import load_machine
 
     load_machine(path)
     return {"machine": tomllib.loads(path.read_text(encoding="utf-8"))}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
@@ -21,7 +21,9 @@ from hhc.cli.common import (
     console,
     out_option,
 )
-from hhc.params import MachineParams
+
+if TYPE_CHECKING:
+    from hhc.params import MachineParams
 
 
 def limits(

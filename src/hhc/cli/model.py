@@ -21,11 +21,12 @@ from hhc.cli.common import (
     _print_json,
     console,
 )
-from hhc.params import MachineParams
 
 
 def machine(machine: MachineOption = None, json_out: JsonOption = False) -> None:
     """List the machine parameters with their units and sources."""
+    from hhc.params import MachineParams
+
     params = _machine(machine)
     rows = [{**row, "value": getattr(params, row["key"])} for row in MachineParams.describe()]
     ident = None if params.identified is None else params.identified.model_dump()
