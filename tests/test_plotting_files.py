@@ -82,11 +82,20 @@ def test_limits_figures_same_files_in_workers(study, tmp_path, monkeypatch):
 def test_worker_count_follows_idle_cpus_and_setting(monkeypatch):
     monkeypatch.delenv("HHC_FIGURE_WORKERS", raising=False)
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+    import threading
+
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
     for load, workers in ((0.1, 2), (0.9, 2), (1.2, 1), (7.5, 1)):
         monkeypatch.setattr(os, "getloadavg", lambda load=load: (load, load, load))
         assert files.worker_count(4) == workers, load
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert files.worker_count(1) == 1
+    import threading
+
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert files.worker_count(4) == 2
+    monkeypatch.setattr(threading, "active_count", lambda: 2)  # another thread: no fork
+    assert files.worker_count(4) == 1
     monkeypatch.setenv("HHC_FIGURE_WORKERS", "1")
     assert files.worker_count(4) == 1
     monkeypatch.setenv("HHC_FIGURE_WORKERS", "3")

@@ -56,13 +56,19 @@ def worker_count(jobs: int) -> int:
     """How many processes draw ``jobs`` figures, at most one a figure: this one and one more
     for each CPU that is idle (the CPUs this process may use less the 1-minute load
     average: on a machine already busy, extra processes only repeat each one's start-up
-    work); ``HHC_FIGURE_WORKERS`` (a whole number, 1: draw in this process) sets it. 1
-    where the platform does not fork safely (only Linux forks here)."""
+    work). ``HHC_FIGURE_WORKERS`` (a whole number >= 1; 1: draw in this process) sets it;
+    anything else leaves the choice to hhc. 1 where the platform does not fork safely (only
+    Linux forks here) and, unless set, while this process runs other Python threads (a
+    lock one of them holds would stay held in the child)."""
     if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
         return 1
     wanted = os.environ.get("HHC_FIGURE_WORKERS", "").strip()
     if wanted.isdigit() and int(wanted) > 0:
         return min(int(wanted), jobs)
+    import threading
+
+    if threading.active_count() > 1:
+        return 1
     cpus = len(os.sched_getaffinity(0))
     idle = cpus - os.getloadavg()[0]
     return max(1, min(cpus, jobs, 1 + math.floor(idle)))
