@@ -15,10 +15,11 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from matplotlib.figure import Figure
 
-__all__ = ["DPI", "FORMATS", "save_figure", "save_figures", "worker_count"]
+__all__ = ["DPI", "FORMATS", "new_figure", "save_figure", "save_figures", "worker_count"]
 
 #: The formats every figure is written in.
 FORMATS = ("png", "svg")
@@ -28,6 +29,17 @@ FORMATS = ("png", "svg")
 DPI = 150
 
 FigureJob = tuple[str, Callable[[], Figure]]
+
+
+def new_figure(**kwargs: Any) -> Figure:
+    """A :class:`~matplotlib.figure.Figure` at :data:`DPI` (``kwargs`` as Figure takes them)
+    on an Agg canvas of its own: its layout pass and its PNG draw then share one renderer,
+    and with it the measured text (5 % of the drawing time of ``hhc limits``)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(dpi=DPI, **kwargs)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
@@ -44,13 +56,19 @@ def worker_count(jobs: int) -> int:
     """How many processes draw ``jobs`` figures, at most one a figure: this one and one more
     for each CPU that is idle (the CPUs this process may use less the 1-minute load
     average: on a machine already busy, extra processes only repeat each one's start-up
-    work); ``HHC_FIGURE_WORKERS`` (a whole number, 1: draw in this process) sets it. 1
-    where the platform does not fork safely (only Linux forks here)."""
+    work). ``HHC_FIGURE_WORKERS`` (a whole number >= 1; 1: draw in this process) sets it;
+    anything else leaves the choice to hhc. 1 where the platform does not fork safely (only
+    Linux forks here) and, unless set, while this process runs other Python threads (a
+    lock one of them holds would stay held in the child)."""
     if not (sys.platform.startswith("linux") and hasattr(os, "fork")):
         return 1
     wanted = os.environ.get("HHC_FIGURE_WORKERS", "").strip()
     if wanted.isdigit() and int(wanted) > 0:
         return min(int(wanted), jobs)
+    import threading
+
+    if threading.active_count() > 1:
+        return 1
     cpus = len(os.sched_getaffinity(0))
     idle = cpus - os.getloadavg()[0]
     return max(1, min(cpus, jobs, 1 + math.floor(idle)))
