@@ -160,7 +160,7 @@ def test_dropouts_fall_back_to_feedback_and_report_the_share(dropout_runs):
 @pytest.mark.slow
 def test_dropouts_add_no_command_step_larger_than_without(dropout_runs):
     # no command step (between samples) exceeds the largest step
-    # without dropouts. Measured: look-ahead 7.92 vs 8.12 mm/s per 10 ms (before the preview
+    # without dropouts. Measured: look-ahead 7.93 vs 8.13 mm/s per 10 ms (before the preview
     # took up the re-acquisition jump after a gap as a fading offset: 8.34), MPC 15.4 vs
     # 27.9 mm/s (its rate cost smooths the return from a fallback)
     _, clean, lossy = dropout_runs

@@ -77,7 +77,7 @@ def test_mpc_preview_is_a_design_name_with_a_stable_feedback():
 
 
 #: The velocity limit at which the comparison is made, m/s: the look-ahead feedforward asks
-#: 0.054 m/s at its peak on the blocks without a limit, so 0.03 m/s binds on every ramp.
+#: 0.053 m/s at its peak on the blocks without a limit, so 0.03 m/s binds on every ramp.
 BINDING_LIMIT_M_S = 0.03
 
 
@@ -94,7 +94,7 @@ def _blocks(design, limit):
 def test_mpc_beats_the_lookahead_by_1_3x_where_the_velocity_limit_binds():
     # paper-blocks case 3 (nonlinear combine, 0.3 s delay) with the
     # cylinder velocity limited to 0.03 m/s: mpc-preview's RMS error >= 1.3x lower than the
-    # look-ahead feedforward's (measured 0.626 vs 0.416 cm, 1.50x)
+    # look-ahead feedforward's (measured 0.624 vs 0.416 cm, 1.50x)
     free = _blocks("lookahead-sensor", None)
     assert free["peak_cylinder_velocity_m_s"] > 1.5 * BINDING_LIMIT_M_S  # the limit binds
     la = _blocks("lookahead-sensor", BINDING_LIMIT_M_S)
