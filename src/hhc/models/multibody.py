@@ -412,16 +412,13 @@ def _outside_triangle(l_c, p):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
-    """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
-
-    Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
-    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`. Where the cylinder triangle
-    of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
-    can report divergence.
-    """
+def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
+    """:func:`velocity_rhs_scalar` and :func:`tip_height_scalar` from one evaluation of the
+    linkage (the tip shares gamma and the arm angle with the dynamics): a 6-tuple, the five
+    rates then the tip height (equal to :func:`tip_height_scalar` bit for bit); all NaN where
+    the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
-        return math.nan, math.nan, math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
     g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
     beta = p[_GAMMA0] - g - th
     ang_a = th - p[_PHI_T1]
@@ -457,7 +454,24 @@ def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_d
         rd0 * (-l_t1 * thd * ca - l_cgh * omega * cc)
         + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
     )
-    return l_c_dot, thd, vd, q_th + dtdth, q_v
+    ang_tip = beta + p[_ZETA_H]
+    tip = p[_H] + v + l_t1 * sa - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)
+    return l_c_dot, thd, vd, q_th + dtdth, q_v, tip
+
+
+@numba.njit(cache=True, error_model="numpy")
+def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
+    """dx/dt of the velocity-input model as a 5-tuple; equal to :func:`velocity_rhs_kernel`.
+
+    Arguments are the states :data:`VELOCITY_STATES`, the cylinder velocity (m/s) and the
+    tire ground inputs (m, m/s); ``p`` is :func:`pack_params`. Where the cylinder triangle
+    of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
+    can report divergence.
+    """
+    d0, d1, d2, d3, d4, _ = velocity_rhs_tip_scalar(
+        l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p
+    )
+    return d0, d1, d2, d3, d4
 
 
 @numba.njit(cache=True, error_model="numpy")
