@@ -470,10 +470,10 @@ def _ctrl_cont(C, A, R, k, f, h, meas, xi, xf):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_p, left):
-    """(v, dv/dt, current) of the continuous controller at t_k + f dt on one side."""
+def _cmd_rate(P, C, A, R, k, f, y, n, h, meas, sens_cont, u_p, left):
+    """(v, dv/dt, current) of the continuous controller at t_k + f dt on one side; ``h`` is
+    the height above ground there (:func:`_height` of ``y``, computed once by the caller)."""
     x = y[:n]
-    h, _ = _height(P, R, k, f, x)
     m = h if sens_cont else meas
     v, current, u, active, dxi, dxf, e, in_zone = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
     if not active:
@@ -923,7 +923,7 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
         dv_m = 0.0
         if not sens_cont and abs(tc - i_s * Ps) <= eps:
             if cont and T > 0.0:
-                v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_left, True)
+                v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, h, meas, sens_cont, u_left, True)
             meas = _sense(h, R.noise[i_s], first_s, meas, A.sensor_a)
             if two_in:
                 w_meas = _tip_rate(P, R, k, f, x, u_left) + R.noise_w[i_s]
@@ -933,9 +933,11 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
         if cont:
             if T > 0.0:
                 if not sensed:
-                    v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, meas, sens_cont, u_left, True)
+                    v_m, dv_m, _ = _cmd_rate(
+                        P, C, A, R, k, f, y, n, h, meas, sens_cont, u_left, True
+                    )
                 v_p, dv_p, current = _cmd_rate(
-                    P, C, A, R, k, f, y, n, meas, sens_cont, u_right, False
+                    P, C, A, R, k, f, y, n, h, meas, sens_cont, u_right, False
                 )
                 gen = _NO_GEN
                 if sensed or (grid and k == 0):
