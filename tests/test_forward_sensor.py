@@ -221,7 +221,7 @@ def test_realistic_field_best_preview_worst_case_is_three_times_better_than_pi()
     # the realistic field (v4: crop, lidar with dropouts, vibration) at
     # 2.5 m/s over the 10 seeded perturbations of `hhc compare`: the best look-ahead or MPC
     # design's worst RMS error is at most a third of PI Eq. (30)'s (measured: look-ahead
-    # 0.91 vs 2.85 cm, 3.1x; v3, with the bare-ground crossover of 0.1 Hz, misses: 2.8x)
+    # 0.88 vs 2.85 cm, 3.2x; v3, with the bare-ground crossover of 0.1 Hz, misses: 0.99 cm, 2.9x)
     pi = _worst_rms(4, "pi-eq30")
     best = min(_worst_rms(4, d) for d in ("lookahead-sensor", "mpc-preview"))
     assert best <= pi / 3.0
