@@ -1,4 +1,4 @@
-"""Start-up: what ``hhc --help`` and ``hhc limits`` import (issue 11: --help < 0.5 s,
+"""Start-up: what ``hhc --help`` and ``hhc limits`` import (the start-up targets: --help < 0.5 s,
 ``hhc limits --json`` < 3 s). Measured times live in the benchmark; this guards the cause."""
 
 import subprocess

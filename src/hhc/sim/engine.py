@@ -230,18 +230,20 @@ class Loop:
         h0: float,
     ) -> kernel.RunRec:
         """The kernel's record of one run's inputs (:class:`hhc.sim.kernel.RunRec`)."""
-        return kernel.RunRec(
-            int(self.step.n_steps),
-            float(self.step.dt_s),
-            h_ref,
-            ground_h,
-            np.ascontiguousarray(ground_w, dtype=np.float64),
-            np.ascontiguousarray(noise, dtype=np.float64),
-            np.zeros(0) if noise_w is None else np.ascontiguousarray(noise_w, dtype=np.float64),
-            np.zeros(0) if ff is None else ff,
-            float(h0),
-            np.asarray(self.initial_state, dtype=np.float64),
-            float(self.step.divergence_bound_m),
+        return kernel.writable(
+            kernel.RunRec(
+                int(self.step.n_steps),
+                float(self.step.dt_s),
+                h_ref,
+                ground_h,
+                np.ascontiguousarray(ground_w, dtype=np.float64),
+                np.ascontiguousarray(noise, dtype=np.float64),
+                np.zeros(0) if noise_w is None else np.ascontiguousarray(noise_w, dtype=np.float64),
+                np.zeros(0) if ff is None else ff,
+                float(h0),
+                np.asarray(self.initial_state, dtype=np.float64),
+                float(self.step.divergence_bound_m),
+            )
         )
 
     # --- runs -------------------------------------------------------------------------
@@ -550,8 +552,8 @@ def prepare(
         actuator=actuator,
         sensor=sensor,
         step=step,
-        plant_rec=prec,
-        controller_rec=crec,
+        plant_rec=kernel.writable(prec),
+        controller_rec=kernel.writable(crec),
         actuator_rec=arec,
         initial_state=x0,
     )

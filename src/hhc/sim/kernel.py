@@ -1134,6 +1134,18 @@ def run_batch(P, C, A, R, ground_h, ground_w, noise, noise_w, ff, h0, band_m, n_
     return metrics, diverged_at
 
 
+def writable(rec: Any) -> Any:
+    """``rec`` (a kernel record) with every array writable and C-contiguous (copied where not).
+
+    numba compiles a kernel once per distinct argument type, and a read-only array (a frozen
+    parameter's, a cached series') is another type than a writable one: without this, the
+    linear and the nonlinear plant's records compiled the whole loop twice (about a minute
+    each on this project's machine, in every fresh test process)."""
+    return type(rec)(
+        *(np.require(v, requirements=("C", "W")) if isinstance(v, np.ndarray) else v for v in rec)
+    )
+
+
 def numba_threads() -> int:
     """Threads numba uses for :func:`run_batch`."""
     return numba.get_num_threads()
