@@ -1141,9 +1141,13 @@ def writable(rec: Any) -> Any:
     parameter's, a cached series') is another type than a writable one: without this, the
     linear and the nonlinear plant's records compiled the whole loop twice (about a minute
     each on this project's machine, in every fresh test process)."""
-    return type(rec)(
-        *(np.require(v, requirements=("C", "W")) if isinstance(v, np.ndarray) else v for v in rec)
-    )
+    return type(rec)(*(_writable(v) for v in rec))
+
+
+def _writable(v: Any) -> Any:
+    if isinstance(v, np.ndarray) and not (v.flags.writeable and v.flags.c_contiguous):
+        return np.array(v, order="C")  # a copy: writable
+    return v
 
 
 def numba_threads() -> int:
