@@ -282,18 +282,7 @@ B_CORNERS_S = (1.0, 2.0)
 
 
 def _b_loop(period_s: float = 0.0) -> ReferenceLoop:
-    return ReferenceLoop(
-        kp=KP,
-        ki=KI,
-        delay_s=DELAY_S,
-        period_s=period_s,
-        k_hydr=B_ACT.k_hydr_m_s_A,
-        current_limit_a=B_ACT.current_limit_a,
-        velocity_limit_m_s=B_ACT.velocity_limit_m_s,
-        dead_band_a=B_ACT.dead_band_a,
-        valve_omega_rad_s=B_ACT.valve_omega_rad_s,
-        valve_damping=B_ACT.valve_damping,
-    )
+    return ReferenceLoop.with_actuator(B_ACT, kp=KP, ki=KI, period_s=period_s)
 
 
 def _b_iosys(x0_plant: np.ndarray, order: int, rhs_kernel):

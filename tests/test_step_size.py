@@ -143,17 +143,7 @@ def test_nonlinear_loop_with_saturation_and_dead_band_meets_the_tolerance():
     def ref(t):
         return sp + 0.2 * np.clip(np.asarray(t) - 1.0, 0.0, 1.0)
 
-    loop = ReferenceLoop(
-        kp=KP,
-        ki=KI,
-        delay_s=paper.DELAY_S,
-        k_hydr=B_ACT.k_hydr_m_s_A,
-        current_limit_a=B_ACT.current_limit_a,
-        velocity_limit_m_s=B_ACT.velocity_limit_m_s,
-        dead_band_a=B_ACT.dead_band_a,
-        valve_omega_rad_s=B_ACT.valve_omega_rad_s,
-        valve_damping=B_ACT.valve_damping,
-    )
+    loop = ReferenceLoop.with_actuator(B_ACT, kp=KP, ki=KI)
     chosen = {}
     for tol in (1e-4, 1e-5):
         res = simulate(

@@ -30,12 +30,16 @@ import bisect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from hhc.models import multibody as mb
 from hhc.params.machine import MachineParams
+
+if TYPE_CHECKING:
+    from hhc.sim.config import ActuatorConfig
 
 __all__ = ["ReferenceLoop", "reference_response", "reference_response_nonlinear"]
 
@@ -62,6 +66,25 @@ class ReferenceLoop:
     valve_omega_rad_s: float | None = None
     valve_damping: float = 0.7
     anti_windup: str = "clamping"
+
+    @classmethod
+    def with_actuator(
+        cls, actuator: ActuatorConfig, *, kp: float, ki: float = 0.0, **settings: Any
+    ) -> ReferenceLoop:
+        """The reference loop of the engine's ``actuator``: its delay and valve chain (the
+        valve's dynamics only if ``actuator.valve``); ``settings`` sets the other fields."""
+        return cls(
+            kp=kp,
+            ki=ki,
+            delay_s=actuator.delay_s,
+            k_hydr=actuator.k_hydr_m_s_A,
+            current_limit_a=actuator.current_limit_a,
+            velocity_limit_m_s=actuator.velocity_limit_m_s,
+            dead_band_a=actuator.dead_band_a,
+            valve_omega_rad_s=actuator.valve_omega_rad_s if actuator.valve else None,
+            valve_damping=actuator.valve_damping,
+            **settings,
+        )
 
 
 def _chain(loop: ReferenceLoop, u: float) -> tuple[float, bool]:
