@@ -51,9 +51,11 @@ CONFIRM_SWEEP_POINTS = 100_000
 MAX_SWEEP_POINTS = 5_000_000
 #: Time of one sweep point besides its integration steps (design, loop analysis), s, and of
 #: one integration step, s; measured on this project's 2-core machine with the PI of
-#: Eq. (30) (0.05-0.06 s for 33 000 steps); a tuned design adds its tuning to every point.
+#: Eq. (30): 0.03 s a point; a step 0.23 us on Eq. (20) and 0.6 us on the nonlinear model
+#: with the valve (``benchmarks/bench_simulate.py``, ``hhc_us_per_step``), so 0.6 us, the
+#: slower; a tuned design adds its tuning to every point.
 SECONDS_PER_POINT = 0.03
-SECONDS_PER_STEP = 1.0e-6
+SECONDS_PER_STEP = 0.6e-6
 
 
 def human_seconds(seconds: float) -> str:
