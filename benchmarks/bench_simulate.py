@@ -147,17 +147,23 @@ def case_a(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     plant = published()
     travel = Travel(SPEED_M_S, header_only=True)
     grid = _grid(duration_s)
-    _, h_ref = reference_response(
-        plant.a,
-        plant.b,
-        plant.c,
-        ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
-        duration_s,
-        lambda t: 0.2,
-        lambda t: float(_a_ground(t)),
-        t_eval=grid,
-        corners_s=A_CORNERS_S,
-    )
+
+    def steps(rtol: float) -> np.ndarray:
+        return reference_response(
+            plant.a,
+            plant.b,
+            plant.c,
+            ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
+            duration_s,
+            lambda t: 0.2,
+            lambda t: float(_a_ground(t)),
+            t_eval=grid,
+            corners_s=A_CORNERS_S,
+            rtol=rtol,
+            atol=rtol * 1e-3,
+        )[1]
+
+    h_ref = steps(1e-12)  # the continuous loop (the reference's own tolerances)
     ctrl = ControllerConfig.pi(KP, KI)
     act = ActuatorConfig(delay_s=DELAY_S)
 
@@ -204,21 +210,6 @@ def case_a(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
             sys_, grid, z, t_eval=grid, solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}
         )
         return 0.2 + np.asarray(resp.outputs).ravel() - z
-
-    def steps(rtol: float) -> np.ndarray:
-        return reference_response(
-            plant.a,
-            plant.b,
-            plant.c,
-            ReferenceLoop(kp=KP, ki=KI, delay_s=DELAY_S),
-            duration_s,
-            lambda t: 0.2,
-            lambda t: float(_a_ground(t)),
-            t_eval=grid,
-            corners_s=A_CORNERS_S,
-            rtol=rtol,
-            atol=rtol * 1e-3,
-        )[1]
 
     iosys(2, True)  # compile the numba right-hand side once
     return _case(
@@ -338,14 +329,20 @@ def case_b(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     plant = NonlinearPlant(MACHINE)
     ref = _b_ref(plant.set_point_m)
     grid = _grid(duration_s)
-    _, h_ref = reference_response_nonlinear(
-        MACHINE,
-        _b_loop(),
-        duration_s,
-        lambda s: float(ref(s)),
-        t_eval=grid,
-        corners_s=B_CORNERS_S,
-    )
+
+    def steps(rtol: float) -> np.ndarray:
+        return reference_response_nonlinear(
+            MACHINE,
+            _b_loop(),
+            duration_s,
+            lambda s: float(ref(s)),
+            t_eval=grid,
+            corners_s=B_CORNERS_S,
+            rtol=rtol,
+            atol=rtol * 1e-2,
+        )[1]
+
+    h_ref = steps(1e-10)  # the continuous loop (the reference's own tolerances)
     ctrl = ControllerConfig.pi(KP, KI)
 
     def hhc(dt: float) -> np.ndarray:
@@ -362,18 +359,6 @@ def case_b(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
             sys_, grid, ref(grid), X0=z0, t_eval=grid, solve_ivp_kwargs={"rtol": 1e-9}
         )
         return np.asarray(resp.outputs).ravel() - 0.0
-
-    def steps(rtol: float) -> np.ndarray:
-        return reference_response_nonlinear(
-            MACHINE,
-            _b_loop(),
-            duration_s,
-            lambda s: float(ref(s)),
-            t_eval=grid,
-            corners_s=B_CORNERS_S,
-            rtol=rtol,
-            atol=rtol * 1e-2,
-        )[1]
 
     return _case(
         repeats,
