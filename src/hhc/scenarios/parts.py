@@ -29,6 +29,8 @@ __all__ = [
     "SELF_MEASURED_SEED_OFFSET",
     "SENSOR_PREVIEW_SEED_OFFSET",
     "bare_ground_sensor",
+    "header_vibration",
+    "self_measured_ground",
 ]
 
 #: Seed offsets (from the scenario's sensor seed) of the look-ahead sensor's and the terrain
@@ -197,24 +199,11 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
     p = c.preview
     tire_ground = None
     if p.tire_ground == "self-measured":
-        s = spec.sensor
-        vib = spec.vibration
-        tire_ground = SelfMeasuredGround(
-            s.noise_std_m,
-            s.period_s or spec.dt_s,
-            p.accel_noise_m_s2_rt_hz,
-            p.ground_crossover_hz,
-            s.seed + SELF_MEASURED_SEED_OFFSET,
-            vibration=None
-            if vib is None
-            else HeaderVibration(
-                vib.knife_frequency_hz,
-                vib.knife_accel_m_s2,
-                vib.second_harmonic,
-                vib.wander_share,
-                vib.broadband_rms_m_s2,
-                seed=vib.seed,
-            ),
+        tire_ground = self_measured_ground(
+            spec,
+            p,
+            spec.sensor.seed,
+            vibration=header_vibration(spec),
             notch_hz=p.accel_notch_hz,
         )
     return dataclasses.replace(
@@ -223,6 +212,38 @@ def _design(spec: Scenario, basis: DesignBasis, source: str) -> Design:
         identified_hedge_s=p.identified_hedge_s,
         tire_ground=tire_ground,
         body_filter_s=_body_filter_s(p),
+    )
+
+
+def header_vibration(spec: Scenario) -> HeaderVibration | None:
+    """The scenario's header vibration at the accelerometer (its ``[vibration]``), or None."""
+    v = spec.vibration
+    if v is None:
+        return None
+    return HeaderVibration(
+        v.knife_frequency_hz,
+        v.knife_accel_m_s2,
+        v.second_harmonic,
+        v.wander_share,
+        v.broadband_rms_m_s2,
+        seed=v.seed,
+    )
+
+
+def self_measured_ground(
+    spec: Scenario, p: PreviewSpec, seed: int, **options: Any
+) -> SelfMeasuredGround:
+    """The self-measured tire ground from the scenario's height sensor and the preview's
+    accelerometer settings; its noise seeded ``seed`` + :data:`SELF_MEASURED_SEED_OFFSET`;
+    ``options`` (``vibration``, ``notch_hz``) as :class:`SelfMeasuredGround` takes them."""
+    s = spec.sensor
+    return SelfMeasuredGround(
+        s.noise_std_m,
+        s.period_s or spec.dt_s,
+        p.accel_noise_m_s2_rt_hz,
+        p.ground_crossover_hz,
+        seed + SELF_MEASURED_SEED_OFFSET,
+        **options,
     )
 
 

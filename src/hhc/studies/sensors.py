@@ -27,16 +27,16 @@ import numpy as np
 from scipy import signal
 
 from hhc.controllers.forward_sensor import FALLBACK_CONFIDENCE, Dropouts, ForwardSensor
-from hhc.controllers.lookahead import SelfMeasuredGround
 from hhc.controllers.vibration import HeaderVibration
 from hhc.errors import InputError
 from hhc.scenarios.case import Case
 from hhc.scenarios.parts import (
     DROPOUT_SEED_OFFSET,
-    SELF_MEASURED_SEED_OFFSET,
     SENSOR_PREVIEW_SEED_OFFSET,
     _crop,
     bare_ground_sensor,
+    header_vibration,
+    self_measured_ground,
 )
 
 __all__ = ["SensorStudy", "sensor_study"]
@@ -145,27 +145,8 @@ def sensor_study(case: Case) -> SensorStudy:
         ),
     }
     # the self-measured tire ground, the front tire's spots, without/with/notched vibration
-    v = spec.vibration
-    vib = (
-        HeaderVibration()
-        if v is None
-        else HeaderVibration(
-            v.knife_frequency_hz,
-            v.knife_accel_m_s2,
-            v.second_harmonic,
-            v.wander_share,
-            v.broadband_rms_m_s2,
-            seed=v.seed,
-        )
-    )
-    s = spec.sensor
-    ground = SelfMeasuredGround(
-        s.noise_std_m,
-        s.period_s or spec.dt_s,
-        p.accel_noise_m_s2_rt_hz,
-        p.ground_crossover_hz,
-        seed + SELF_MEASURED_SEED_OFFSET,
-    )
+    vib = header_vibration(spec) or HeaderVibration()
+    ground = self_measured_ground(spec, p, seed)
     query = x_h - case.travel.header_lead_m
     truth = np.asarray(terrain.elevation_m(query), dtype=float)
     # the low-passed part comes from the preview; the true ground there isolates the
