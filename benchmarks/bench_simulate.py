@@ -59,8 +59,10 @@ from hhc.terrain import TrapezoidBlocks, Travel, iso8608_profile
 KP, KI = paper.EQ30_KP, paper.EQ30_KI
 DELAY_S = paper.DELAY_S
 TOLS_M = (1e-4, 1e-6)
-DT_CANDIDATES_S = (0.05, 0.025, 0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005)  # divide OUT_DT_S
-OUT_DT_S = 0.05  # deviations are measured on this common grid (every method has it)
+#: hhc's steps, largest first (each divides 10 s and 60 s); hhc's h on the common grid is its
+#: dense output (SimulationResult.h_at: the cubic Hermite of h and its recorded slopes)
+DT_CANDIDATES_S = (0.2, 0.125, 0.1, 0.05, 0.025, 0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005)
+OUT_DT_S = 0.05  # deviations are measured on this common grid (every method gives h there)
 BLOCKS = TrapezoidBlocks(
     height_m=0.15, ramp_length_m=1.0, top_length_m=3.0, spacing_m=15.0, count=3, start_m=5.0
 )
@@ -170,7 +172,7 @@ def case_a(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     def hhc(dt: float) -> np.ndarray:
         step = StepConfig(duration_s=duration_s, dt_s=dt)
         res = prepare(plant, ctrl, act, step=step).run(0.2, BLOCKS, travel)
-        return res.h_m[:: int(round(OUT_DT_S / dt))]
+        return res.h_at(grid)
 
     # the closed loop h_abs = T z_h (reference minus datum is 0), h = 0.2 + h_abs - z_h
     plant_tf = control.tf(plant.to_control())
@@ -348,7 +350,7 @@ def case_b(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
     def hhc(dt: float) -> np.ndarray:
         step = StepConfig(duration_s=duration_s, dt_s=dt)
         res = prepare(plant, ctrl, B_ACT, step=step).run(reference_m=ref)
-        return res.h_m[:: int(round(OUT_DT_S / dt))] if not res.diverged else [math.inf]
+        return res.h_at(grid) if not res.diverged else [math.inf]
 
     x0 = plant.equilibrium.state
 

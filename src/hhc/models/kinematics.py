@@ -55,9 +55,9 @@ def gamma_of_l_c(l_c: float, l_ins: float, l_f: float) -> tuple[float, float, fl
     c = (l_ins * l_ins + l_f * l_f - l_c * l_c) / (2.0 * k)
     c = min(1.0, max(-1.0, c))
     g = math.acos(c)
-    s = math.sin(g)
+    s = math.sqrt((1.0 - c) * (1.0 + c))  # sin(gamma), without a second transcendental call
     g1 = l_c / (k * s)
-    g2 = (1.0 - l_c * math.cos(g) * g1 / s) / (k * s)
+    g2 = (1.0 - l_c * c * g1 / s) / (k * s)
     return g, g1, g2
 
 

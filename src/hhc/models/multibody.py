@@ -414,11 +414,12 @@ def _outside_triangle(l_c, p):
 @numba.njit(cache=True, error_model="numpy")
 def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p):
     """:func:`velocity_rhs_scalar` and :func:`tip_height_scalar` from one evaluation of the
-    linkage (the tip shares gamma and the arm angle with the dynamics): a 6-tuple, the five
-    rates then the tip height (equal to :func:`tip_height_scalar` bit for bit); all NaN where
-    the cylinder triangle of Eq. (1) does not close."""
+    linkage (the tip shares gamma and the arm angle with the dynamics): a 7-tuple, the five
+    rates, the tip height (equal to :func:`tip_height_scalar` bit for bit) and the tip's
+    vertical velocity (its chain rule through theta', v' and l_c'; independent of the
+    ground); all NaN where the cylinder triangle of Eq. (1) does not close."""
     if _outside_triangle(l_c, p):
-        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
     g, g1, g2 = gamma_of_l_c(l_c, p[_L_INS], p[_L_F])
     beta = p[_GAMMA0] - g - th
     ang_a = th - p[_PHI_T1]
@@ -455,8 +456,10 @@ def velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z
         + rd1 * (-l_t1 * thd * sa - l_cgh * omega * sc)
     )
     ang_tip = beta + p[_ZETA_H]
-    tip = p[_H] + v + l_t1 * sa - p[_L_H] * math.sin(ang_tip) - p[_TIP] * math.cos(ang_tip)
-    return l_c_dot, thd, vd, q_th + dtdth, q_v, tip
+    s_tip, c_tip = math.sin(ang_tip), math.cos(ang_tip)
+    tip = p[_H] + v + l_t1 * sa - p[_L_H] * s_tip - p[_TIP] * c_tip
+    tip_dot = vd + l_t1 * ca * thd + (-p[_L_H] * c_tip + p[_TIP] * s_tip) * (-omega)
+    return l_c_dot, thd, vd, q_th + dtdth, q_v, tip, tip_dot
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -468,7 +471,7 @@ def velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_d
     of Eq. (1) does not close, the result is NaN (no exception), so that a compiled loop
     can report divergence.
     """
-    d0, d1, d2, d3, d4, _ = velocity_rhs_tip_scalar(
+    d0, d1, d2, d3, d4, _, _ = velocity_rhs_tip_scalar(
         l_c, th, v, p_th, p_v, l_c_dot, z_f, z_f_dot, z_r, z_r_dot, p
     )
     return d0, d1, d2, d3, d4

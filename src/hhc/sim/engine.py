@@ -199,6 +199,8 @@ class Loop:
         n = self.n_sensor_samples
         std_h = self.sensor.noise_std_m
         std_w = self.sensor.velocity_noise_std_m_s if self.measures_velocity else 0.0
+        if std_h == 0.0 and std_w == 0.0:  # noise-free: no generator (nothing is drawn)
+            return np.zeros(n), (np.zeros(n) if self.measures_velocity else None)
         rng = np.random.default_rng(seed)  # no draw is made from it for a noise-free sensor
         height = std_h * rng.standard_normal(n) if std_h > 0.0 else np.zeros(n)
         if not self.measures_velocity:
@@ -322,6 +324,8 @@ class Loop:
             x_header_m=ground.x_header_m[:n_rec],
             ground_front_m=ground.z_front_m[:n_rec],
             ground_rear_m=ground.z_rear_m[:n_rec],
+            h_dot_m_s=out[kernel.CH_H_DOT_R, :n_rec],
+            h_dot_before_m_s=out[kernel.CH_H_DOT_L, :n_rec],
             theta_rad=out[kernel.CH_THETA, :n_rec] if self.nonlinear else None,
             heave_m=out[kernel.CH_HEAVE, :n_rec] if self.nonlinear else None,
             w_abs_measured_m_s=out[kernel.CH_W_MEAS, :n_rec] if self.measures_velocity else None,

@@ -49,13 +49,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from hhc.models.kinematics import gamma_of_l_c
-from hhc.models.multibody import (
-    PARAM_NAMES,
-    tip_height_scalar,
-    velocity_rhs_scalar,
-    velocity_rhs_tip_scalar,
-)
+from hhc.models.multibody import tip_height_scalar, velocity_rhs_tip_scalar
 
 __all__ = [
     "PlantRec",
@@ -66,6 +60,7 @@ __all__ = [
     "run_batch",
     "loop_metrics",
     "strike_indices",
+    "dense_output",
     "tip_rate_scalar",
     "N_CHANNELS",
     "METRIC_NAMES",
@@ -82,18 +77,10 @@ CH_CURRENT = 7  # valve current command after the current limit, A
 CH_THETA = 8  # body pitch theta, rad (nonlinear plant only)
 CH_HEAVE = 9  # body heave v, m (nonlinear plant only)
 CH_W_MEAS = 10  # measured absolute vertical velocity of the header tip, m/s (two-input lti only)
-N_CHANNELS = 11
+CH_H_DOT_L = 11  # d/dt of the height above ground just before t, m/s (left limit)
+CH_H_DOT_R = 12  # d/dt of the height above ground just after t, m/s (right limit)
+N_CHANNELS = 13
 
-
-# parameter indices of the tip height (hhc.models.multibody.tip_height_scalar)
-_P_L_T1 = PARAM_NAMES.index("l_t1")
-_P_PHI_T1 = PARAM_NAMES.index("phi_t1")
-_P_L_H = PARAM_NAMES.index("l_h")
-_P_TIP = PARAM_NAMES.index("tip_offset")
-_P_GAMMA0 = PARAM_NAMES.index("gamma_0")
-_P_ZETA_H = PARAM_NAMES.index("zeta_h")
-_P_L_INS = PARAM_NAMES.index("l_ins")
-_P_L_F = PARAM_NAMES.index("l_f")
 
 #: Plant kinds: linear (exact ZOH on held full steps, else RK4), linear RK4, nonlinear RK4.
 PLANT_LINEAR_ZOH = 0
@@ -105,6 +92,8 @@ _TINY = 1e-200
 #: Kinks are propagated to delayed images up to this generation (0: a jump).
 _MAX_GEN = 2
 _NO_GEN = 99
+#: Valve step coefficients kept per run (a whole step and the recurring shorter ones).
+_N_VALVE_COEF = 16
 #: numba target option for the allocation-free loop body: no reference counting (numba's
 #: ``_nrt``; a function that needed it, e.g. one that allocates, would not compile).
 _NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
@@ -357,7 +346,9 @@ def _slope_col(arr, j, k, dt):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _plant_rhs(P, R, k, f, x, u_p, dx):
-    """dx/dt of the plant at t_k + f dt with the actual (delayed) command ``u_p``."""
+    """dx/dt of the plant at t_k + f dt with the actual (delayed) command ``u_p``; returns
+    the tip's absolute vertical velocity for the nonlinear plant (NaN for a linear one:
+    :func:`_tip_rate` is cheap there)."""
     dt = R.dt
     n = x.shape[0]
     if P.kind == PLANT_NONLINEAR_RK4:
@@ -378,7 +369,7 @@ def _plant_rhs(P, R, k, f, x, u_p, dx):
             l_c_dot = u_p
             dx[0] = 0.0
             dx[1] = 0.0
-        d0, d1, d2, d3, d4 = velocity_rhs_scalar(
+        d0, d1, d2, d3, d4, _, tip_dot = velocity_rhs_tip_scalar(
             x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, p
         )
         dx[2] = d0
@@ -386,7 +377,7 @@ def _plant_rhs(P, R, k, f, x, u_p, dx):
         dx[4] = d2
         dx[5] = d3
         dx[6] = d4
-        return
+        return tip_dot
     nw = R.ground_w.shape[1]
     for i in range(n):
         s = P.b[i] * u_p
@@ -395,6 +386,7 @@ def _plant_rhs(P, R, k, f, x, u_p, dx):
         for j in range(nw):
             s += P.e[i, j] * _lin(R.ground_w[:, j], k, f)
         dx[i] = s
+    return math.nan
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -409,15 +401,6 @@ def _height(P, R, k, f, x):
     for j in range(x.shape[0]):
         h_abs += P.c_h[j] * x[j]
     return R.h0 + h_abs - zh, h_abs
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _height_rate(P, R, k, f, x, u_p, left):
-    """d/dt of the height above ground at t_k + f dt with the actual command ``u_p``
-    (the tip's absolute vertical velocity minus the ground's; left or right slopes)."""
-    dt = R.dt
-    zhd = _slope(R.ground_h, k, f, dt, left)
-    return _tip_rate(P, R, k, f, x, u_p) - zhd
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -470,15 +453,15 @@ def _ctrl_cont(C, A, R, k, f, h, meas, xi, xf):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _cmd_rate(P, C, A, R, k, f, y, n, h, meas, sens_cont, u_p, left):
+def _cmd_rate(C, A, R, k, f, y, n, h, meas, sens_cont, tip_rate, left):
     """(v, dv/dt, current) of the continuous controller at t_k + f dt on one side; ``h`` is
-    the height above ground there (:func:`_height` of ``y``, computed once by the caller)."""
-    x = y[:n]
+    the height above ground there (:func:`_height` of ``y``, computed once by the caller),
+    ``tip_rate`` the tip's absolute vertical velocity on that side (:func:`_tip_rate`)."""
     m = h if sens_cont else meas
     v, current, u, active, dxi, dxf, e, in_zone = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
     if not active:
         return v, 0.0, current
-    dm = _height_rate(P, R, k, f, x, u_p, left) if sens_cont else 0.0
+    dm = tip_rate - _slope(R.ground_h, k, f, R.dt, left) if sens_cont else 0.0
     de = _slope(R.h_ref, k, f, R.dt, left) - dm
     du = dxi + (0.0 if in_zone else C.kp * de)
     if C.kind == 2:
@@ -553,18 +536,11 @@ def tip_rate_scalar(l_c, th, v, p_th, p_v, l_c_dot, p):
     """d/dt of :func:`hhc.models.multibody.tip_height_scalar`, m/s, by the chain rule.
 
     tip = H + v + l_t1 sin(theta - phi_t1) - l_h sin(a) - tip_offset cos(a) with
-    a = gamma_0 - gamma(l_c) - theta + zeta_h; theta' and v' from the momenta by
-    :func:`~hhc.models.multibody.velocity_rhs_scalar` (they do not depend on the ground).
+    a = gamma_0 - gamma(l_c) - theta + zeta_h; theta' and v' from the momenta
+    (:func:`~hhc.models.multibody.velocity_rhs_tip_scalar`, whose 7th value it is; they do
+    not depend on the ground).
     """
-    _, thd, vd, _, _ = velocity_rhs_scalar(l_c, th, v, p_th, p_v, l_c_dot, 0.0, 0.0, 0.0, 0.0, p)
-    g, g1, _ = gamma_of_l_c(l_c, p[_P_L_INS], p[_P_L_F])
-    ang = p[_P_GAMMA0] - g - th + p[_P_ZETA_H]
-    ang_dot = -g1 * l_c_dot - thd
-    return (
-        vd
-        + p[_P_L_T1] * math.cos(th - p[_P_PHI_T1]) * thd
-        + (-p[_P_L_H] * math.cos(ang) + p[_P_TIP] * math.sin(ang)) * ang_dot
-    )
+    return velocity_rhs_tip_scalar(l_c, th, v, p_th, p_v, l_c_dot, 0.0, 0.0, 0.0, 0.0, p)[6]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -614,7 +590,11 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     """dy/dt of the loop state y = (plant x, integrator, derivative filter) at t_k + f dt.
 
     ``u_p`` is the actual command at that time (the delayed one); with ``t0`` (no delay,
-    continuous controller) the controller's own command at the stage is used instead."""
+    continuous controller) the controller's own command at the stage is used instead.
+
+    Returns ``(h, h_abs, tip_rate)``: the height above ground and h_abs of :func:`_height`
+    (continuous controller; NaN otherwise) and the tip's absolute vertical velocity of
+    :func:`_tip_rate` (nonlinear plant, or continuous controller; NaN otherwise)."""
     x = y[:n]
     if cont and P.kind == PLANT_NONLINEAR_RK4 and (P.nl[0] != 0.0 or not t0):
         # the cylinder velocity is known before the controller's command (the valve's state,
@@ -627,7 +607,7 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
         zfd = _slope_col(R.ground_w, 0, k, dt)
         zrd = _slope_col(R.ground_w, 1, k, dt)
         l_c_dot = x[0] if valve else u_p
-        d0, d1, d2, d3, d4, tip = velocity_rhs_tip_scalar(
+        d0, d1, d2, d3, d4, tip, tip_dot = velocity_rhs_tip_scalar(
             x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, nl[7:]
         )
         h = tip - _lin(R.ground_h, k, f)
@@ -650,9 +630,14 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
         dy[4] = d2
         dy[5] = d3
         dy[6] = d4
-        return
+        return h, tip, tip_dot
+    h = math.nan
+    h_abs = math.nan
+    rate = math.nan
     if cont:
-        h, _ = _height(P, R, k, f, x)
+        h, h_abs = _height(P, R, k, f, x)
+        if P.kind != PLANT_NONLINEAR_RK4:
+            rate = _tip_rate(P, R, k, f, x, u_p)
         m = h if sens_cont else meas
         v, _, _, _, dxi, dxf, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
         if t0:
@@ -662,7 +647,10 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     else:
         dy[n] = 0.0
         dy[n + 1] = 0.0
-    _plant_rhs(P, R, k, f, x, u_p, dy[:n])
+    r = _plant_rhs(P, R, k, f, x, u_p, dy[:n])
+    if P.kind == PLANT_NONLINEAR_RK4:
+        rate = r
+    return h, h_abs, rate
 
 
 @njit(cache=True, error_model="numpy")
@@ -686,12 +674,45 @@ def run_loop(P, C, A, R, out):
     ny = n + 2
     cap = _history_capacity(R.dt, A.delay, A.sensor_period, C.period)
     n_c = int(C.lti[0]) if C.kind == 3 else 0
+    vfold = P.kind == PLANT_NONLINEAR_RK4 and P.nl[0] != 0.0 and C.period == 0.0 and A.delay > 0.0
+    P_run = P
+    if vfold:
+        # the valve is linear and follows the delay: the two commute, so the valve filters
+        # the command where it is made and the plant reads the filtered command (the
+        # cylinder velocity) through the delay, with the valve's states off the RK4 state
+        nl = P.nl.copy()
+        nl[0] = 0.0
+        P_run = PlantRec(
+            P.kind,
+            P.a,
+            P.b,
+            P.e,
+            P.ad_t,
+            P.bd,
+            P.ed_t,
+            P.c_h,
+            P.c_v,
+            P.d_v,
+            P.c_hd,
+            P.d_hd,
+            P.e_hd,
+            nl,
+        )
+    coef = np.zeros((_N_VALVE_COEF, 2, 6))
+    coef_h = np.full(_N_VALVE_COEF, -1.0)
+    if vfold:
+        _valve_coef(P.nl[1], P.nl[2], R.dt, np.empty((4, 6, 6)), coef[0])
+        coef_h[0] = R.dt
     return _loop(
-        P,
+        P_run,
         C,
         A,
         R,
         out,
+        vfold,
+        coef,
+        coef_h,
+        np.empty((4, 6, 6)),
         np.empty((6, ny)),
         np.empty(n),
         np.empty((5, cap)),
@@ -700,6 +721,86 @@ def run_loop(P, C, A, R, out):
         np.zeros(n_c),
         np.empty(n_c),
     )
+
+
+@njit(cache=True, inline="always")
+def _matmul6(a, b, out):
+    """out = a @ b for the small square work matrices of :func:`_valve_coef`."""
+    m = a.shape[0]
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for q in range(m):
+                s += a[i, q] * b[q, j]
+            out[i, j] = s
+
+
+@njit(cache=True)
+def _valve_coef(w, zeta, hs, W, coef):
+    """The exact step of the valve of Eq. (22) over ``hs`` s for a cubic command.
+
+    The valve q'' = w^2 (v - q) - 2 zeta w q' in the scaled state z = (q, q' / w), with
+    v(s) = a0 + a1 sigma + a2 sigma^2 + a3 sigma^3 (sigma = s / hs), is exactly
+    z(hs) = E z(0) + G (a0, a1, 2 a2, 6 a3): E and G are blocks of the exponential of the
+    6 x 6 matrix that appends the chain of the polynomial's basis sigma^j / j! to the valve
+    (scaling and squaring, Taylor to degree 12 at norm <= 1/2: error about 1e-14).
+    ``coef`` (2, 6) receives [E | G]; ``W`` (4, 6, 6) is scratch."""
+    a = W[0]
+    a[:, :] = 0.0
+    wh = w * hs
+    a[0, 1] = wh
+    a[1, 0] = -wh
+    a[1, 1] = -2.0 * zeta * wh
+    a[1, 2] = wh
+    a[2, 3] = 1.0
+    a[3, 4] = 1.0
+    a[4, 5] = 1.0
+    norm = 0.0
+    for i in range(6):
+        r = 0.0
+        for j in range(6):
+            r += abs(a[i, j])
+        norm = max(norm, r)
+    sq = 0
+    while norm > 0.5:
+        norm *= 0.5
+        sq += 1
+    scale = 0.5**sq
+    for i in range(6):
+        for j in range(6):
+            a[i, j] *= scale
+    # Horner: e = I + a (I + a/2 (I + a/3 (... (I + a/12))))
+    e = W[1]
+    t = W[2]
+    e[:, :] = 0.0
+    for i in range(6):
+        e[i, i] = 1.0
+    for d in range(12, 0, -1):
+        _matmul6(a, e, t)
+        for i in range(6):
+            for j in range(6):
+                e[i, j] = t[i, j] / d + (1.0 if i == j else 0.0)
+    for _ in range(sq):
+        _matmul6(e, e, t)
+        e[:, :] = t
+    for i in range(2):
+        for j in range(6):
+            coef[i, j] = e[i, j]
+
+
+@njit(cache=True, inline="always")
+def _valve_step(coef, z, hs, v0, d0, v1, d1):
+    """Advance the valve state ``z`` (q, q'/w) in place over ``hs`` s with the cubic
+    Hermite command (v0, d0) -> (v1, d1) (:func:`_valve_coef`'s ``coef``)."""
+    a1 = hs * d0
+    a2 = 3.0 * (v1 - v0) - 2.0 * hs * d0 - hs * d1
+    a3 = 2.0 * (v0 - v1) + hs * d0 + hs * d1
+    z0 = coef[0, 0] * z[0] + coef[0, 1] * z[1]
+    z0 += coef[0, 2] * v0 + coef[0, 3] * a1 + 2.0 * coef[0, 4] * a2 + 6.0 * coef[0, 5] * a3
+    z1 = coef[1, 0] * z[0] + coef[1, 1] * z[1]
+    z1 += coef[1, 2] * v0 + coef[1, 3] * a1 + 2.0 * coef[1, 4] * a2 + 6.0 * coef[1, 5] * a3
+    z[0] = z0 if abs(z0) > _TINY else 0.0
+    z[1] = z1 if abs(z1) > _TINY else 0.0
 
 
 @njit(cache=True)
@@ -721,11 +822,19 @@ def _history_capacity(dt, T, Ps, period):
 
 
 @njit(cache=True, error_model="numpy", **_NO_REFCOUNT)
-def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
+def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr, xc, xcn):
     """The body of :func:`run_loop` on preallocated work arrays: ``work`` rows y, k1-k4,
     tmp; ``hist`` rows t, v-, v+, dv-, dv+ of the command history, ``hgen`` its kink
     generations, ``ptr`` = [count, read pointer, pending-image pointer]; ``xc``, ``xcn``
     the lti controller's state and scratch.
+
+    ``vfold``: the valve of Eq. (22) is folded into the history (continuous controller,
+    delay > 0, nonlinear plant; ``P`` then has its valve flag off): the history holds the
+    valve's output q (the cylinder velocity, and q'), advanced exactly from node to node
+    over the cubic Hermite command (:func:`_valve_coef`: ``coef[i]`` for the interval
+    ``coef_h[i]`` s, [0] a whole step dt, the others a cache of shorter ones, which repeat:
+    the delayed images of the grid fall at the same offsets; ``vwork`` scratch). The
+    valve's stiff poles then no longer bound the step.
 
     Compiled without numba's reference counting (``_nrt=False``): it allocates nothing,
     and the array views it takes (``y[:n]``, the records' arrays passed to the inlined
@@ -746,6 +855,7 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
     t0 = cont and T == 0.0
     zoh = P.kind == PLANT_LINEAR_ZOH
     nw = R.ground_w.shape[1]
+    node_first = cont and T > 0.0 and sens_cont
 
     ny = n + 2
     y = work[0]
@@ -783,6 +893,17 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
     hdb = hist[4]
     ptr[:] = 0
     _push(-T - 10.0 * dt - 1.0, 0.0, 0.0, 0.0, 0.0, _NO_GEN, ht, hva, hvb, hda, hdb, hgen, ptr)
+    # folded valve: its state z = (q, q' / w) at the last node, and that node's command
+    zv = vwork[3, 0]
+    zv[0] = 0.0
+    zv[1] = 0.0
+    w_v = P.nl[1] if vfold else 0.0
+    z_v = P.nl[2] if vfold else 0.0
+    tv_prev = 0.0
+    v_slot = 0
+    v_prev = 0.0
+    dv_prev = 0.0
+    k1_ok = False  # k1 holds the rates at (tc, y) with the step's first input already
 
     # sensor, sampled-controller memory
     meas = 0.0
@@ -803,6 +924,8 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
     tc = 0.0
     k = 0
     f = 0.0
+    tip_r = 0.0
+    tip_l = 0.0
     grid = True
     started = False
     while True:
@@ -837,7 +960,11 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
             if hs > eps:
                 fm = 0.5 * (fa + fb)
                 if cont:
-                    u1 = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr) if T > 0.0 else 0.0
+                    u1 = (
+                        _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+                        if T > 0.0 and not k1_ok
+                        else 0.0
+                    )
                     um = (
                         _hist(tc + 0.5 * hs - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
                         if T > 0.0
@@ -867,7 +994,8 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                     for i in range(n):
                         y[i] = xn[i] if abs(xn[i]) > _TINY else 0.0
                 else:
-                    _deriv(P, C, A, R, k, fa, y, n, cont, meas, sens_cont, u1, t0, k1)
+                    if not k1_ok:
+                        _deriv(P, C, A, R, k, fa, y, n, cont, meas, sens_cont, u1, t0, k1)
                     for i in range(ny):
                         tmp[i] = y[i] + 0.5 * hs * k1[i]
                     _deriv(P, C, A, R, k, fm, tmp, n, cont, meas, sens_cont, um, t0, k2)
@@ -888,9 +1016,18 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
             else:
                 f = fb
         started = True
+        k1_ok = False
 
         x = y[:n]
-        h, h_abs = _height(P, R, k, f, x)
+        u_right = v_hold
+        if node_first:
+            # the rates at (tc, y) with the right-hand input, first: the height, the tip's
+            # velocity and the next step's first stage from one evaluation
+            u_right = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+            h, h_abs, tip_r = _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_right, t0, k1)
+            k1_ok = True
+        else:
+            h, h_abs = _height(P, R, k, f, x)
         if grid:
             if nonlin:
                 if not (abs(h_abs - tip0) <= R.bound and l_lo < y[2] < l_hi):
@@ -912,18 +1049,21 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                     continue
                 break
         u_left = v_hold
-        u_right = v_hold
         if T > 0.0:
             u_left = _hist(tc - T, True, eps, ht, hva, hvb, hda, hdb, ptr)
-            u_right = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
+            if not node_first:
+                u_right = _hist(tc - T, False, eps, ht, hva, hvb, hda, hdb, ptr)
 
         # --- events: sensor sample, then controller sample ---
         sensed = False
         v_m = 0.0
         dv_m = 0.0
+        v_l0 = 0.0
         if not sens_cont and abs(tc - i_s * Ps) <= eps:
-            if cont and T > 0.0:
-                v_m, dv_m, _ = _cmd_rate(P, C, A, R, k, f, y, n, h, meas, sens_cont, u_left, True)
+            if cont and T > 0.0:  # the left side, on the reading before this sample
+                v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, False, 0.0, True)
+            elif cont and grid:  # no delay: the command acting just before this sample
+                v_l0 = _ctrl_cont(C, A, R, k, f, h, meas, y[n], y[n + 1])[0]
             meas = _sense(h, R.noise[i_s], first_s, meas, A.sensor_a)
             if two_in:
                 w_meas = _tip_rate(P, R, k, f, x, u_left) + R.noise_w[i_s]
@@ -932,12 +1072,18 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
             sensed = True
         if cont:
             if T > 0.0:
-                if not sensed:
-                    v_m, dv_m, _ = _cmd_rate(
-                        P, C, A, R, k, f, y, n, h, meas, sens_cont, u_left, True
+                if not node_first:  # (after the sensor sample: the controller reads it)
+                    _, _, tip_r = _deriv(
+                        P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_right, t0, k1
                     )
+                    k1_ok = True
+                if not sensed:
+                    tip_l = tip_r
+                    if sens_cont and u_left != u_right:
+                        tip_l = _tip_rate(P, R, k, f, x, u_left)
+                    v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, sens_cont, tip_l, True)
                 v_p, dv_p, current = _cmd_rate(
-                    P, C, A, R, k, f, y, n, h, meas, sens_cont, u_right, False
+                    C, A, R, k, f, y, n, h, meas, sens_cont, tip_r, False
                 )
                 gen = _NO_GEN
                 if sensed or (grid and k == 0):
@@ -957,7 +1103,28 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                         gen = 1
                 gen = min(gen, g_img)
                 if grid or gen <= _MAX_GEN + 1:
-                    _push(tc, v_m, v_p, dv_m, dv_p, gen, ht, hva, hvb, hda, hdb, hgen, ptr)
+                    if vfold:
+                        # the valve from the last node to this one, on the command between
+                        if k > 0 or not grid:
+                            hv = tc - tv_prev
+                            slot = -1
+                            for ci in range(_N_VALVE_COEF):
+                                if abs(coef_h[ci] - hv) <= 1e-12 * dt:
+                                    slot = ci
+                                    break
+                            if slot < 0:
+                                slot = 1 + v_slot % (_N_VALVE_COEF - 1)
+                                v_slot += 1
+                                _valve_coef(w_v, z_v, hv, vwork, coef[slot])
+                                coef_h[slot] = hv
+                            _valve_step(coef[slot], zv, hv, v_prev, dv_prev, v_m, dv_m)
+                        tv_prev = tc
+                        v_prev = v_p
+                        dv_prev = dv_p
+                        qd = w_v * zv[1]
+                        _push(tc, zv[0], zv[0], qd, qd, gen, ht, hva, hvb, hda, hdb, hgen, ptr)
+                    else:
+                        _push(tc, v_m, v_p, dv_m, dv_p, gen, ht, hva, hvb, hda, hdb, hgen, ptr)
                 v_cmd = v_p
             else:
                 m = h if sens_cont else meas
@@ -993,8 +1160,28 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
 
         if grid:
             u_now = u_right
-            if T == 0.0:
+            u_before = u_left
+            if T == 0.0 and cont:
                 u_now = v_cmd
+                u_before = v_l0 if sensed else v_cmd
+            elif T == 0.0:
+                u_now = v_cmd
+            # the rate of the height on both sides of this instant (the slopes of the
+            # dense output, SimulationResult.h_at): free in the continuous loop (the next
+            # step's first stage), the same stage for a sampled one
+            if not (cont and T > 0.0):
+                if nonlin:
+                    _, _, tip_r = _deriv(
+                        P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_now, t0, k1
+                    )
+                    k1_ok = True
+                else:
+                    tip_r = _tip_rate(P, R, k, f, x, u_now)
+            tip_l = tip_r
+            if u_before != u_now and (P.nl[0] == 0.0 if nonlin else P.d_hd != 0.0):
+                tip_l = _tip_rate(P, R, k, f, x, u_before)
+            h_dot_l = tip_l - _slope(R.ground_h, k, 0.0, dt, True)
+            h_dot_r = tip_r - _slope(R.ground_h, k, 0.0, dt, False)
             if nonlin:
                 v_act = y[0] if P.nl[0] != 0.0 else u_now
             else:
@@ -1007,6 +1194,8 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
                 and math.isfinite(current)
                 and math.isfinite(v_act)
                 and math.isfinite(m_k)
+                and math.isfinite(h_dot_l)
+                and math.isfinite(h_dot_r)
                 and (not two_in or math.isfinite(w_meas))
             ):
                 return k, True  # a recorded channel overflowed (a gain of 1e308, say)
@@ -1018,6 +1207,8 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
             out[CH_V_CMD, k] = v_cmd
             out[CH_V, k] = v_act
             out[CH_CURRENT, k] = current
+            out[CH_H_DOT_L, k] = h_dot_l
+            out[CH_H_DOT_R, k] = h_dot_r
             if nonlin:
                 out[CH_THETA, k] = y[3]
                 out[CH_HEAVE, k] = y[4]
@@ -1026,6 +1217,35 @@ def _loop(P, C, A, R, out, work, xn, hist, hgen, ptr, xc, xcn):
             if k == N:
                 break
     return N + 1, False
+
+
+@njit(cache=True)
+def dense_output(t, dt, y, dy_right, dy_left, out):
+    """``out[i]`` = the cubic Hermite interpolant at ``t[i]`` of samples ``y`` on the grid
+    k dt with the one-sided slopes ``dy_right`` (just after a sample) and ``dy_left`` (just
+    before). Returns -1, or the index of the first time outside [0, t_end] (or not finite),
+    where it stops."""
+    n = y.shape[0]
+    t_end = (n - 1) * dt
+    for i in range(t.shape[0]):
+        ti = t[i]
+        if not (0.0 <= ti <= t_end + 1e-12 * (t_end + dt)):
+            return i
+        if n < 2:
+            out[i] = y[0]
+            continue
+        pos = min(ti / dt, n - 1.0)
+        k = min(int(pos), n - 2)
+        s = pos - k
+        s2 = s * s
+        s3 = s2 * s
+        out[i] = (
+            (2.0 * s3 - 3.0 * s2 + 1.0) * y[k]
+            + (s3 - 2.0 * s2 + s) * dt * dy_right[k]
+            + (-2.0 * s3 + 3.0 * s2) * y[k + 1]
+            + (s3 - s2) * dt * dy_left[k + 1]
+        )
+    return -1
 
 
 @njit(cache=True)

@@ -69,6 +69,8 @@ _SERIES = (
     "x_header_m",
     "ground_front_m",
     "ground_rear_m",
+    "h_dot_m_s",
+    "h_dot_before_m_s",
 )
 #: Series only some runs have: the nonlinear plant's body, the IMU of a two-input lti controller.
 _OPTIONAL_SERIES = ("theta_rad", "heave_m", "w_abs_measured_m_s")
@@ -93,6 +95,9 @@ class SimulationResult:
     x_header_m : header tip position along the travel, m.
     ground_front_m, ground_rear_m : ground under the tires, m (recorded; the linear
         plants of Eq. (20) and Eqs. (17)-(19) have no tire inputs).
+    h_dot_m_s, h_dot_before_m_s : rate of the height above ground just after and just
+        before t, m/s (they differ where the ground or the acting command has a corner or
+        a jump there); the slopes of the dense output :meth:`h_at`.
     diverged : the loop left the divergence bound; the series stop there.
     diverged_at_s : time of divergence, s (None if not diverged).
     dt_s : integration step, s.
@@ -128,6 +133,8 @@ class SimulationResult:
     x_header_m: np.ndarray
     ground_front_m: np.ndarray
     ground_rear_m: np.ndarray
+    h_dot_m_s: np.ndarray
+    h_dot_before_m_s: np.ndarray
     diverged: bool
     diverged_at_s: float | None
     dt_s: float
@@ -208,6 +215,38 @@ class SimulationResult:
             title=f"closed loop, {self.plant}" if self.plant else "closed loop",
             sysname=self.plant or "hhc",
         )
+
+    def h_at(self, t_s: Any) -> np.ndarray:
+        """The height above ground (m) at any times in [0, t_end]: the dense output.
+
+        Between samples t_k and t_k+1 it is the cubic Hermite interpolant of h with the
+        recorded one-sided slopes (:attr:`h_dot_m_s` at t_k, :attr:`h_dot_before_m_s` at
+        t_k+1): 4th-order accurate like the integrator, so a coarse step still gives h at a
+        logger's or a reference's times (at a sample it is the sample itself).
+
+        Examples
+        --------
+        >>> import hhc
+        >>> from hhc.sim import ControllerConfig, StepConfig
+        >>> res = hhc.simulate("published", ControllerConfig(), step=StepConfig(2.0, dt_s=0.1),
+        ...                    reference_m=0.1)
+        >>> bool(abs(res.h_at([0.5])[0] - res.h_m[5]) < 1e-15)
+        True
+        """
+        from hhc.errors import InputError
+
+        t = np.asarray(t_s, dtype=np.float64)
+        flat = np.ascontiguousarray(t.ravel())
+        out = np.empty(flat.size)
+        bad = kernel.dense_output(
+            flat, float(self.dt_s), self.h_m, self.h_dot_m_s, self.h_dot_before_m_s, out
+        )
+        if bad >= 0:
+            raise InputError(
+                f"t_s = {flat[bad]!r}: expected finite times in [0, {float(self.t_s[-1]):g}] s "
+                "(the run's span)"
+            )
+        return out.reshape(t.shape)
 
     def _packed(self) -> np.ndarray:
         out = np.empty((kernel.N_CHANNELS, self.t_s.size))
