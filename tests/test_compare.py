@@ -66,3 +66,36 @@ def test_compare_bad_input(capsys, tmp_path):
         capsys, "compare", "paper-blocks", "--budget", "0.05:7", "--out", str(tmp_path / "x")
     )
     assert code == 2 and "budget" in err
+
+
+def test_compare_table_shows_the_maximum_ground_speed_in_km_h(tmp_path):
+    """The km/h column is the m/s one times the shared constant (as the sweep tables)."""
+    import os
+    import subprocess
+    import sys
+
+    from hhc.scenarios.describe import KM_H_PER_M_S
+
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hhc",
+            "compare",
+            "paper-blocks",
+            "--controllers",
+            "lookahead-sensor",
+        ]
+        + ["--robust-runs", "0", "--max-speed", "4", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "COLUMNS": "200"},
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    head = next(line.split() for line in lines if line.split()[:1] == ["controller"])
+    row = next(line.split() for line in lines if line.split()[:1] == ["lookahead-sensor"])
+    assert head[-2:] == ["m/s", "km/h"] and len(row) == 12, lines
+    vmax = json.loads((tmp_path / "compare.json").read_text())["controllers"][0]["max_speed_m_s"]
+    assert vmax > 1.0  # the look-ahead holds the budget well above walking speed
+    assert row[-2] == f"{vmax:.2f}" and row[-1] == f"{KM_H_PER_M_S * vmax:.1f}"

@@ -71,6 +71,7 @@ def compare(
     from hhc.output import StagedOutput, check_out_dir, write_json
     from hhc.plotting.compare import write_compare_figures
     from hhc.scenarios import load_scenario, parse_override
+    from hhc.scenarios.describe import KM_H_PER_M_S
     from hhc.studies.compare import compare_controllers
     from hhc.studies.ground_speed import parse_budget
 
@@ -157,7 +158,7 @@ def compare(
             str(c["strikes"]),
             worst,
             (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
-            "-" if c["max_speed_m_s"] is None else f"{3.6 * c['max_speed_m_s']:.1f}",
+            "-" if c["max_speed_m_s"] is None else f"{KM_H_PER_M_S * c['max_speed_m_s']:.1f}",
         )
     console.print(table)
     plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])
