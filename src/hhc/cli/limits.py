@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich import box
 from rich.table import Table
@@ -116,7 +116,7 @@ def _design_rows(
     for name in wanted:
         d = design_controller(name, tf, params.delay_s)
         f = d.figures(tf, params.delay_s, actuator=path)
-        finite = lambda x: float(x) if np.isfinite(x) else None
+        finite = lambda x: float(x) if math.isfinite(x) else None
         rows.append(
             {
                 "name": name,

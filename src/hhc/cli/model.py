@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich import box
 from rich.table import Table
@@ -21,6 +21,9 @@ from hhc.cli.common import (
     _print_json,
     console,
 )
+
+if TYPE_CHECKING:  # numpy is imported when a command runs: not for --help
+    import numpy as np
 
 
 def machine(machine: MachineOption = None, json_out: JsonOption = False) -> None:
@@ -154,7 +157,7 @@ def calibrate(
                 "fitted": result.values,
                 "residuals": [
                     {
-                        k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                        k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                         for k, v in r.items()
                     }
                     for r in result.to_rows()
@@ -176,7 +179,7 @@ def calibrate(
         err = f"{100 * r['error']:+.2f} %" if rel else f"{r['error']:+.4f}"
         tol = (
             "not fitted"
-            if not np.isfinite(r["tolerance"])
+            if not math.isfinite(r["tolerance"])
             else (f"{100 * r['tolerance']:.0f} %" if rel else f"{r['tolerance']:.3f}")
         )
         table.add_row(
@@ -205,7 +208,7 @@ def _heights(spec: str) -> np.ndarray:
         ) from None
     if (
         len(parts) != 3
-        or not all(np.isfinite(parts))
+        or not all(math.isfinite(p) for p in parts)
         or parts[2] < 1
         or parts[2] != int(parts[2])
         or parts[1] < parts[0]
@@ -213,6 +216,8 @@ def _heights(spec: str) -> np.ndarray:
         raise InputError(
             f"--heights = {spec!r}: expected START:STOP:COUNT in m with STOP >= START and a whole COUNT >= 1"
         )
+    import numpy as np
+
     return np.linspace(parts[0], parts[1], int(parts[2]))
 
 

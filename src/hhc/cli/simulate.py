@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 from rich import box
 from rich.table import Table
@@ -141,7 +141,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             table.add_row(
                 *(
                     "DIVERGED"
-                    if v is None or not np.isfinite(v)
+                    if v is None or not math.isfinite(v)
                     else f"{v:.3f}"
                     if i == 0
                     else f"{v:.2f}"
@@ -181,7 +181,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
         )
 
     def num(x: Any, scale: float, fmt: str) -> str:
-        return "-" if x is None or not np.isfinite(x) else format(scale * x, fmt)
+        return "-" if x is None or not math.isfinite(x) else format(scale * x, fmt)
 
     for c in summary["cases"]:
         at = c.get("diverged_at_s")
