@@ -92,6 +92,30 @@ YesOption = Annotated[
 ]
 
 
+#: ``--tol TOL``: the step chosen from a tolerance, for every command that runs scenarios
+#: (``simulate``, ``compare``, ``sweep``, ``report``); merged by :func:`tol_overrides`.
+TolOption = Annotated[
+    float | None,
+    typer.Option(
+        "--tol",
+        help="Choose the step from a tolerance: the largest dt_s whose estimated max "
+        "error in h (m, against the continuous loop) is <= TOL, by step doubling; sets "
+        "dt_s = auto and tol_m = TOL (dt_s = auto alone: 1e-4 m).",
+    ),
+]
+
+
+def tol_overrides(tol: float | None) -> dict[str, Any]:
+    """The scenario keys ``--tol TOL`` sets: ``dt_s = "auto"`` and ``tol_m = TOL`` (none
+    without it). TOL is checked first, as the scenario key ``tol_m`` is (a finite number
+    in its range), so a bad value is one line naming ``--tol`` before anything runs."""
+    if tol is None:
+        return {}
+    from hhc.sim.config import check_tol
+
+    return {"dt_s": "auto", "tol_m": check_tol(tol, "--tol")}
+
+
 def out_option(help: str) -> Any:
     """The ``--out DIR`` option of a command that writes files (a directory, never a file);
     ``help`` says what goes in it."""

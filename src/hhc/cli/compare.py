@@ -15,11 +15,13 @@ from hhc.cli.common import (
     MachineOption,
     NoSpeedOption,
     RobustRunsOption,
+    TolOption,
     _controller_names,
     _print_json,
     _progress,
     console,
     machine_overrides,
+    tol_overrides,
 )
 
 
@@ -47,6 +49,7 @@ def compare(
         list[str] | None,
         typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable."),
     ] = None,
+    tol: TolOption = None,
     robust_runs: RobustRunsOption = 10,
     no_speed: NoSpeedOption = False,
     max_speed: Annotated[
@@ -78,6 +81,7 @@ def compare(
     overrides = {
         **machine_overrides(machine),
         **dict(parse_override(s) for s in (set_ or [])),
+        **tol_overrides(tol),
     }
     spec, source = load_scenario(scenario, overrides)
     names = _controller_names(controllers)

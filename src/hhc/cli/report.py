@@ -14,6 +14,7 @@ from hhc.cli.common import (
     NoSpeedOption,
     PlantChoice,
     RobustRunsOption,
+    TolOption,
     WorkersOption,
     YesOption,
     _controller_names,
@@ -21,6 +22,7 @@ from hhc.cli.common import (
     _progress,
     console,
     out_option,
+    tol_overrides,
 )
 
 
@@ -56,6 +58,7 @@ def report(
             "--budget", help="Error budget BAND_M:COVERAGE[:STRIKES] for the maximum ground speed."
         ),
     ] = "0.05:0.95:0",
+    tol: TolOption = None,
     robust_runs: RobustRunsOption = 10,
     no_speed: NoSpeedOption = False,
     sweep: Annotated[
@@ -78,6 +81,7 @@ def report(
     from hhc.scenarios import parse_override
     from hhc.studies.ground_speed import parse_budget
 
+    step = tol_overrides(tol)
     names = tuple(_controller_names(controllers))
     plan = ReportPlan(
         params=_machine(machine),
@@ -85,6 +89,7 @@ def report(
         scenarios=tuple(scenario or ("paper-blocks",)),
         controllers=names,
         overrides=dict(parse_override(s) for s in (set_ or [])),
+        step=step,
         budget=parse_budget(budget),
         robust_runs=robust_runs,
         speed=not no_speed,

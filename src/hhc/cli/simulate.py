@@ -13,10 +13,12 @@ from rich.table import Table
 from hhc.cli.common import (
     JsonOption,
     MachineOption,
+    TolOption,
     _print_json,
     _progress,
     console,
     machine_overrides,
+    tol_overrides,
 )
 
 
@@ -41,15 +43,7 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
-    tol: Annotated[
-        float | None,
-        typer.Option(
-            "--tol",
-            help="Choose the step from a tolerance: the largest dt_s whose estimated max "
-            "error in h (m, against the continuous loop) is <= TOL, by step doubling; sets "
-            "dt_s = auto and tol_m = TOL (dt_s = auto alone: 1e-4 m).",
-        ),
-    ] = None,
+    tol: TolOption = None,
     machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
@@ -62,7 +56,7 @@ def simulate(
     overrides = {
         **machine_overrides(machine),
         **dict(parse_override(s) for s in (set_ or [])),
-        **({} if tol is None else {"dt_s": "auto", "tol_m": tol}),
+        **tol_overrides(tol),
     }
     spec, source = load_scenario(scenario, overrides)
     if out is not None:

@@ -15,7 +15,14 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from hhc.cli.common import JsonOption, WorkersOption, YesOption, out_option
+from hhc.cli.common import (
+    JsonOption,
+    TolOption,
+    WorkersOption,
+    YesOption,
+    out_option,
+    tol_overrides,
+)
 
 __all__ = ["register", "sweep"]
 
@@ -53,14 +60,18 @@ def sweep(
             dir_okay=False,
         ),
     ] = None,
+    tol: TolOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """What-if sweep: limits and simulated errors over a grid or seeded random sample of scenario keys."""
     from hhc.cli.common import _progress
     from hhc.plotting.sweep import write_sweep_figure
     from hhc.sweeps import load_sweep, plan_sweep, run_sweep
+    from hhc.sweeps.schema import with_fixed_keys
 
+    step = tol_overrides(tol)  # checked before the sweep file is read
     spec, source = load_sweep(file)
+    spec = with_fixed_keys(spec, step, "--tol", source)
     if machine is not None:
         from hhc.params import load_machine
         from hhc.report.study import machine_overrides

@@ -33,6 +33,7 @@ from hhc.studies.compare import Comparison, compare_controllers
 from hhc.studies.ground_speed import Budget
 from hhc.sweeps import load_sweep, plan_sweep, run_sweep
 from hhc.sweeps.runner import SweepRun
+from hhc.sweeps.schema import with_fixed_keys
 
 __all__ = [
     "PAPER_EXPERIMENTS",
@@ -77,6 +78,10 @@ class ReportPlan:
     confirmed: bool = False
     #: hhc version, date, command, machine file and its SHA-256 (:mod:`hhc.report.provenance`)
     provenance: dict[str, Any] | None = None
+    #: keys of the integration step set on every time-domain run: the paper's time
+    #: experiments (not the sine sweep of Fig. 9, whose runs take a fixed step), the
+    #: comparisons and the sweeps (``hhc report --tol``: ``dt_s = "auto"`` and ``tol_m``)
+    step: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.controllers if c not in DESIGN_NAMES]
@@ -93,8 +98,8 @@ class ReportPlan:
 
     @property
     def scenario_overrides(self) -> dict[str, Any]:
-        """Keys set on every comparison scenario: the machine's, then ``overrides``."""
-        return {**machine_overrides(self.params), **self.overrides}
+        """Keys set on every comparison scenario: the machine's, ``overrides``, ``step``."""
+        return {**machine_overrides(self.params), **self.overrides, **self.step}
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,7 +134,14 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     anything runs or is written.
     """
     machine = machine_overrides(plan.params)
-    experiments = [load_scenario(name, machine) for name in PAPER_EXPERIMENTS]
+    experiments = []  # (scenario, source, overrides): the step keys on the time experiments
+    for name in PAPER_EXPERIMENTS:
+        spec, source = load_scenario(name, machine)
+        if plan.step and spec.experiment == "time":
+            spec, source = load_scenario(name, {**machine, **plan.step})
+            experiments.append((spec, source, {**machine, **plan.step}))
+        else:
+            experiments.append((spec, source, machine))
     compared = [load_scenario(name, plan.scenario_overrides) for name in plan.scenarios]
     for spec, _source in compared:
         if spec.experiment != "time":
@@ -139,6 +151,7 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     sweeps = []
     for name in plan.sweeps:
         sweep_spec, sweep_source = load_sweep(name)
+        sweep_spec = with_fixed_keys(sweep_spec, plan.step, "--tol", sweep_source)
         sweep_spec = sweep_spec.model_copy(update={"fixed": {**machine, **sweep_spec.fixed}})
         sweeps.append(
             plan_sweep(sweep_spec, sweep_source, confirmed=plan.confirmed, workers=plan.workers)
@@ -157,8 +170,8 @@ def run_report(plan: ReportPlan, out_dir: str | Path, progress: Progress | None 
     binding = binding_limit(limits.plant, plan.params.delay_s)
     tick("binding limit")
     results = []
-    for spec, source in experiments:
-        results.append(run_scenario(spec, source, overrides=machine))
+    for spec, source, overrides in experiments:
+        results.append(run_scenario(spec, source, overrides=overrides))
         tick(spec.name)
     comparisons = []
     for spec, source in compared:

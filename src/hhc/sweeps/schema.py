@@ -35,7 +35,14 @@ from hhc.errors import InputError
 from hhc.io import read_text
 from hhc.scenarios.schema import DesignName, validation_message
 
-__all__ = ["ParameterSpec", "SweepSpec", "parse_sweep", "load_sweep", "shipped_sweeps"]
+__all__ = [
+    "ParameterSpec",
+    "SweepSpec",
+    "parse_sweep",
+    "load_sweep",
+    "shipped_sweeps",
+    "with_fixed_keys",
+]
 
 
 class _Spec(BaseModel):
@@ -219,6 +226,22 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep file") -> SweepSpec:
         raise InputError(validation_message(err, source)) from None
     _check(spec, source)
     return spec
+
+
+def with_fixed_keys(spec: SweepSpec, keys: dict[str, Any], what: str, source: str) -> SweepSpec:
+    """``spec`` with ``keys`` added to the keys every point sets (its ``set`` table), e.g.
+    the ``dt_s``/``tol_m`` of ``--tol``. A key the sweep sweeps, or sets to another value,
+    is refused with one line naming ``what`` (the option that brought ``keys``)."""
+    clash = sorted(
+        k for k in keys if k in spec.paths or (k in spec.fixed and spec.fixed[k] != keys[k])
+    )
+    if clash:
+        raise InputError(
+            f"{what} sets {', '.join(f'{k} = {keys[k]!r}' for k in clash)}, which {source} "
+            f"already sweeps or sets; expected the key in one place (drop {what} or the "
+            "sweep's key)"
+        )
+    return spec.model_copy(update={"fixed": {**spec.fixed, **keys}})
 
 
 def shipped_sweeps() -> dict[str, Any]:
