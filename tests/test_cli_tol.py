@@ -153,6 +153,12 @@ def test_report_tol_reaches_every_time_domain_run(capsys, tmp_path):
             assert step["tol_m"] == 1e-4 and step["error_estimate_m"] <= 1e-4, case
     (row,) = data["comparisons"][0]["controllers"]
     assert row["step"]["tol_m"] == 1e-4
+    # the page says which step the experiments ran at (no longer "fixed 1 ms step")
+    page = " ".join((out / "report.html").read_text(encoding="utf-8").split())
+    assert (
+        "step chosen for a max error in h of 0.0001 m; fixed 1 ms step in the sine sweeps" in page
+    )
+    assert "fixed 1 ms step)" not in page
     # the sweep's rows are those of `hhc sweep --tol` (the same points, the same step)
     code, sweep_out, err = run(
         capsys, "sweep", _tiny_sweep(tmp_path), "--tol", "1e-4", "--json", "--out", str(tmp_path)

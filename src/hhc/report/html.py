@@ -126,9 +126,22 @@ def _mode_range_hz(limits: dict[str, Any]) -> str:
     return f"{min(wn):.1f}-{max(wn):.1f} Hz"
 
 
+def _step_words(experiments: list[dict[str, Any]]) -> str:
+    """The experiments' integration step as the runs used it: ``fixed 1 ms step``, or the
+    tolerance the steps were chosen for (``hhc report --tol``) and the fixed ones."""
+    cases = [c for e in experiments for c in e["cases"]]
+    fixed = sorted({c["dt_s"] for c in cases if c.get("step") is None})
+    tols = sorted({c["step"]["tol_m"] for c in cases if c.get("step") is not None})
+    fixed_words = " and ".join(f"{1000 * dt:g} ms" for dt in fixed)
+    if not tols:
+        return f"fixed {fixed_words} step"
+    chosen = f"step chosen for a max error in h of {' and '.join(f'{t:g}' for t in tols)} m"
+    return chosen + (f"; fixed {fixed_words} step in the sine sweeps" if fixed else "")
+
+
 def _experiments_section(experiments: list[dict[str, Any]], figures: dict[str, Path]) -> str:
     out = "<h2 id='experiments'>The paper's experiments and the three-case block test</h2>" + _p(
-        "Closed-loop simulations with the exact delay (fixed 1 ms step): the test bed's step response with "
+        f"Closed-loop simulations with the exact delay ({_step_words(experiments)}): the test bed's step response with "
         "P control and a dead zone (Fig. 7), the closed-loop Bode plot from sine sweeps (Fig. 9) and the "
         "block-tracking study of Section V (Figs. 13-15)."
     )
