@@ -113,6 +113,7 @@ def test_sweep_tol_runs_each_point_as_simulate_tol_does(capsys, tmp_path):
         assert case["name"] == "case3-combine-delay" and case["step"]["tol_m"] == 1e-4
         for key in ("rms_error_m", "max_error_m", "share_outside_band", "strikes"):
             assert r[key] == case[key], key
+        assert (r["dt_s"], r["tol_m"]) == (case["dt_s"], 1e-4)  # the row states its step
     # the fixed-step sweep is another table (its step is 1 ms, not the one chosen)
     code, out, err = run(
         capsys, "sweep", _tiny_sweep(tmp_path), "--json", "--out", str(tmp_path / "fixed")

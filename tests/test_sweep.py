@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import signal
 import subprocess
@@ -15,7 +17,15 @@ import pandas.testing as pdt
 import pytest
 
 from hhc.errors import InputError
-from hhc.sweeps import LIMIT_METRICS, RUN_METRICS, load_sweep, plan_sweep, read_table, run_sweep
+from hhc.sweeps import (
+    LIMIT_METRICS,
+    RUN_METRICS,
+    STEP_COLUMNS,
+    load_sweep,
+    plan_sweep,
+    read_table,
+    run_sweep,
+)
 from tests.cli import assert_refused
 
 GRID = """
@@ -83,8 +93,11 @@ def test_grid_sweep_table_and_files(tmp_path):
         "machine.m_h_kg",
         *LIMIT_METRICS,
         *RUN_METRICS,
+        *STEP_COLUMNS,
     ]
     assert t["point"].tolist() == [0, 1, 2, 3]
+    # each row states its step: the scenario's fixed 1 ms, no tolerance
+    assert t["dt_s"].tolist() == [0.001] * 4 and t["tol_m"].isna().all()
     # the first parameter varies slowest
     assert t["actuator.delay_s"].tolist() == [0.1, 0.1, 0.3, 0.3]
     assert t["machine.m_h_kg"].tolist() == [4000.0, 5000.0, 4000.0, 5000.0]
@@ -292,6 +305,8 @@ def _speed_sweep_data() -> dict:
         "max_error_m": 0.1526,
         "share_outside_band": 0.216,
         "strikes": 0,
+        "dt_s": 0.001,
+        "tol_m": None,
     }
     return {
         "name": "speed",
@@ -338,3 +353,55 @@ def test_sweep_tables_show_the_ground_speed_in_km_h_beside_m_s(tmp_path):
     console = Console(record=True, width=200)
     console.print(_table(other))
     assert "km/h" not in console.export_text()
+
+
+def test_rows_state_the_step_chosen_per_point(tmp_path):
+    """dt_s = "auto" chooses each point's step: the row carries it and its tolerance; a
+    swept tol_m is its parameter's column (once), and the terminal table shows a dt column."""
+    text = GRID.replace(
+        'controller = "pi-eq30"',
+        'controller = "pi-eq30"\nset = { duration_s = 12.0, dt_s = "auto" }',
+    )
+    text = (
+        text.split("[[parameters]]")[0] + '[[parameters]]\npath = "tol_m"\nvalues = [1e-3, 1e-5]\n'
+    )
+    run = run_sweep(_plan(tmp_path, text), tmp_path / "out", workers=1)
+    t = run.table
+    assert list(t.columns).count("tol_m") == 1 and list(t.columns)[-1] == "dt_s"
+    assert t["tol_m"].tolist() == [1e-3, 1e-5]
+    # a tighter tolerance, a smaller step; both are steps the search tries (0.05 s / 2^k)
+    assert t["dt_s"][1] < t["dt_s"][0] <= 0.05
+    for dt in t["dt_s"]:
+        assert 0.05 / dt == 2 ** round(math.log2(0.05 / dt))
+    from rich.console import Console
+
+    from hhc.cli.sweep import _table
+
+    console = Console(record=True, width=200)
+    console.print(_table(run.to_dict()))
+    text = console.export_text()
+    assert " dt ms " in text and f" {1000 * t['dt_s'][1]:.3g} " in text
+    assert "dt: each point's integration step, chosen for its tol_m" in " ".join(text.split())
+
+
+def test_resume_of_a_table_without_the_step_columns_is_refused(tmp_path):
+    """A table an hhc before the dt_s/tol_m columns wrote (same version, same fingerprint)
+    cannot say its rows' step: resuming it is one line naming --restart, and the file stays."""
+    path = tmp_path / "grid.toml"
+    path.write_text(GRID, encoding="utf-8")
+    out = tmp_path / "out"
+    run_sweep(plan_sweep(*load_sweep(path)), out, workers=1, max_points=2)
+    csv_path = out / "grid4.csv"
+    old = "".join(
+        ",".join(line.split(",")[: -len(STEP_COLUMNS)]) + "\n"
+        for line in csv_path.read_text().splitlines()
+    )
+    csv_path.write_text(old, encoding="utf-8")
+    proc = _cli("sweep", str(path), "--out", str(out), "--workers", "1")
+    assert_refused(proc.returncode, proc.stderr, "older hhc", "dt_s, tol_m", "--restart")
+    assert proc.stdout == "" and csv_path.read_text() == old
+    assert not (out / "grid4.parquet").exists()
+    proc = _cli("sweep", str(path), "--out", str(out), "--workers", "1", "--restart", "--json")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)["rows"]
+    assert [r["dt_s"] for r in rows] == [0.001] * 4 and all(r["tol_m"] is None for r in rows)

@@ -129,6 +129,11 @@ def _table(data: dict[str, Any]) -> Table:
             return [shown]
         return [shown, format(KM_H_PER_M_S * v, ".1f") if isinstance(v, (int, float)) else "-"]
 
+    # each point's integration step: a column where the points differ (dt_s = "auto"
+    # chooses it per point), else one line in the caption
+    steps = dict.fromkeys((r.get("dt_s"), r.get("tol_m")) for r in data["rows"])
+    dt_column = len(steps) > 1 and "dt_s" not in data["parameters"]
+
     heads = [
         "pt",
         *(h for p in data["parameters"] for h in param_heads(p)),
@@ -140,6 +145,7 @@ def _table(data: dict[str, Any]) -> Table:
         "max cm",
         "out %",
         "hits",
+        *(["dt ms"] if dt_column else []),
         "status",
     ]
     for h in heads:
@@ -165,17 +171,35 @@ def _table(data: dict[str, Any]) -> Table:
             num(r["max_error_m"], ".2f", 100),
             num(r["share_outside_band"], ".1f", 100),
             str(r["strikes"]),
+            *([num(r.get("dt_s"), ".3g", 1000)] if dt_column else []),
             status,
         )
     caption = (
         "DIVERGED: the run diverged (diverged_at_s in the files); BW: |S| = 0 dB bandwidth, BW3: |S| = -3 dB (linear loop, exact delay); DM: delay margin; "
         f"out: share outside the band; {', '.join(data['parameters'])} in SI units"
         + (", the ground speed also in km/h" if GROUND_SPEED_KEY in data["parameters"] else "")
+        + _step_caption(steps, dt_column)
     )
     if len(data["rows"]) > _SHOWN_ROWS:
         caption += f"; first {_SHOWN_ROWS} of {len(data['rows'])} points shown, all are in the CSV and Parquet files"
     table.caption = caption
     return table
+
+
+def _step_caption(steps: dict[tuple[Any, Any], None], dt_column: bool) -> str:
+    """The integration step in the caption: one for every point, or what the dt column is."""
+    tols = {tol for _, tol in steps if tol is not None}
+    chosen = f", chosen for tol_m = {next(iter(tols)):g} m" if len(tols) == 1 else ""
+    if dt_column:
+        return "; dt: each point's integration step" + (
+            chosen or ", chosen for its tol_m" if tols else ""
+        )
+    if len(steps) != 1:
+        return ""
+    ((dt, tol),) = steps
+    if dt is None:
+        return ""
+    return f"; step dt_s = {dt:g} s at every point" + (chosen if tol is not None else "")
 
 
 def register(app: typer.Typer) -> None:

@@ -366,6 +366,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
             f"<h3>{html.escape(s['name'])}: {html.escape(s['scenario'])}, {html.escape(s['case'])}"
         )
         out += f", {html.escape(s['controller'])}</h3>" if s["controller"] else "</h3>"
+        dt_swept = "dt_s" in s["parameters"]  # then the parameter's column is the step
         rows = []
         for i, r in enumerate(s["rows"]):
             k = f"rows.{i}."
@@ -380,6 +381,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
                     _Cell(r["delay_margin_s"], k + "delay_margin_s", ".2f"),
                     _Cell(r["rms_error_m"], k + "rms_error_m", ".2f", 100),
                     _Cell(r["max_error_m"], k + "max_error_m", ".2f", 100),
+                    *([] if dt_swept else [_Cell(r["dt_s"], k + "dt_s", ".4g", 1000)]),
                 ]
             )
         out += _figure(
@@ -399,6 +401,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
                 "DM (s)",
                 "RMS (cm)",
                 "max (cm)",
+                *([] if dt_swept else ["dt (ms)"]),
             ],
             rows,
         )

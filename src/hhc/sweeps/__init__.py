@@ -13,6 +13,7 @@ from __future__ import annotations
 from hhc.sweeps.runner import (
     LIMIT_METRICS,
     RUN_METRICS,
+    STEP_COLUMNS,
     SweepPlan,
     SweepRun,
     evaluate_point,
@@ -25,6 +26,7 @@ from hhc.sweeps.schema import ParameterSpec, SweepSpec, load_sweep, parse_sweep,
 __all__ = [
     "LIMIT_METRICS",
     "RUN_METRICS",
+    "STEP_COLUMNS",
     "ParameterSpec",
     "SweepSpec",
     "SweepPlan",

@@ -9,7 +9,11 @@ mechanism, so a swept key wins over the case's own). Per point:
   ``bandwidth_3db_hz`` at |S| = -3 dB, ``ms``, ``delay_margin_s``);
 - **simulation** of the case (:func:`hhc.scenarios.run_scenario`): ``rms_error_m``,
   ``max_error_m``, ``share_outside_band``, ``strikes``, ``diverged``, ``diverged_at_s``,
-  ``peak_cylinder_velocity_m_s``.
+  ``peak_cylinder_velocity_m_s``;
+- **step** of the run: ``dt_s`` (s, the integration step; with ``dt_s = "auto"`` the one
+  chosen for the point) and ``tol_m`` (m, the tolerance it was chosen for; empty for a
+  fixed step). A sweep that sweeps ``dt_s`` or ``tol_m`` itself has that column once, the
+  swept one.
 
 Rows go to ``DIR/<name>.csv`` as each point finishes, one ``write`` and ``flush`` per row,
 so a killed sweep leaves whole rows only (an incomplete last line is dropped on resume).
@@ -53,6 +57,7 @@ from hhc.sweeps.workers import worker_pool
 __all__ = [
     "LIMIT_METRICS",
     "RUN_METRICS",
+    "STEP_COLUMNS",
     "SweepPlan",
     "SweepRun",
     "plan_sweep",
@@ -73,6 +78,10 @@ RUN_METRICS = (
     "diverged_at_s",
     "peak_cylinder_velocity_m_s",
 )
+
+#: Columns of the run's integration step: ``dt_s`` (s, chosen per point with ``dt_s =
+#: "auto"``) and ``tol_m`` (m, the tolerance it was chosen for; empty for a fixed step).
+STEP_COLUMNS = ("dt_s", "tol_m")
 
 #: Called with (points finished, points in the sweep) after every point.
 Progress = Callable[[int, int], None]
@@ -99,9 +108,20 @@ class SweepPlan:
         return {**self.fixed_overrides, **self.points[index]}
 
     @property
+    def step_columns(self) -> list[str]:
+        """The step columns of :data:`STEP_COLUMNS` that are not swept keys (a swept
+        ``dt_s`` or ``tol_m`` is its parameter's column)."""
+        return [c for c in STEP_COLUMNS if c not in self.spec.paths]
+
+    @property
+    def metric_columns(self) -> list[str]:
+        """What each point's evaluation adds to its swept keys: limits, run metrics, step."""
+        return [*LIMIT_METRICS, *RUN_METRICS, *self.step_columns]
+
+    @property
     def columns(self) -> list[str]:
-        """The table's columns: point index, swept keys, limits, run metrics."""
-        return ["point", *self.spec.paths, *LIMIT_METRICS, *RUN_METRICS]
+        """The table's columns: point index, swept keys, limits, run metrics, step."""
+        return ["point", *self.spec.paths, *self.metric_columns]
 
 
 def plan_sweep(
@@ -180,13 +200,18 @@ def loop_limits(build: Case) -> dict[str, Any]:
 def evaluate_point(
     scenario: Scenario, source: str, case: str, overrides: dict[str, Any]
 ) -> dict[str, Any]:
-    """Limits and simulation metrics of one point (a pure function of its arguments, so
-    it runs the same in this process, a worker process or on a Dask worker)."""
+    """Limits, simulation metrics and step (``dt_s``, ``tol_m``: see :data:`STEP_COLUMNS`)
+    of one point (a pure function of its arguments, so it runs the same in this process, a
+    worker process or on a Dask worker)."""
     _, case_spec = scenario.case_spec(source, overrides, case)
     built = build_case(case, case_spec, source)
     limits = loop_limits(built)
     summary = run_case(built).summary()
-    return {**limits, **{k: summary[k] for k in RUN_METRICS}}
+    step = {
+        "dt_s": built.step.dt_s,
+        "tol_m": None if built.step_choice is None else built.step_choice.tol_m,
+    }
+    return {**limits, **{k: summary[k] for k in RUN_METRICS}, **step}
 
 
 def _point_task(
@@ -215,7 +240,7 @@ def _row(plan: SweepPlan, index: int, metrics: dict[str, Any]) -> list[Any]:
     return [
         index,
         *(point[p] for p in plan.spec.paths),
-        *(metrics[k] for k in (*LIMIT_METRICS, *RUN_METRICS)),
+        *(metrics[k] for k in plan.metric_columns),
     ]
 
 
@@ -233,6 +258,14 @@ def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
     header = _line(plan.columns).rstrip("\n")
     if not lines:
         return set()
+    # the table of an hhc before the step columns: its rows cannot say their step
+    before_step = _line([c for c in plan.columns if c not in plan.step_columns]).rstrip("\n")
+    if plan.step_columns and lines[0] == before_step:
+        raise InputError(
+            f"{plan.source}: {csv_path} was written by an older hhc, without the columns "
+            f"{', '.join(plan.step_columns)} (each row's integration step); expected a table "
+            "with them: pass --restart to start a new table, or choose another --out"
+        )
     if lines[0] != header:
         raise InputError(
             f"{plan.source}: {csv_path} has the columns {lines[0]!r}, not this sweep's {header!r}; "
@@ -247,7 +280,7 @@ def _finished(plan: SweepPlan, csv_path: Path) -> set[int]:
                 f"{plan.source}: {csv_path} line {number} is not a row of this sweep; "
                 "expected the table of the same sweep (remove it or choose another --out)"
             )
-        expected = _line(_row(plan, index, dict.fromkeys((*LIMIT_METRICS, *RUN_METRICS))))
+        expected = _line(_row(plan, index, dict.fromkeys(plan.metric_columns)))
         if next(csv.reader([expected]))[1 : 1 + n_params] != cells[1 : 1 + n_params]:
             raise InputError(
                 f"{plan.source}: {csv_path} line {number}: point {index} has other parameter values "
