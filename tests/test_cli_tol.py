@@ -166,3 +166,23 @@ def test_report_tol_reaches_every_time_domain_run(capsys, tmp_path):
     )
     assert code == 0, err
     assert data["sweeps"][0]["rows"] == json.loads(sweep_out)["rows"]
+
+
+def test_sweep_size_counts_the_step_search_of_tol(capsys, tmp_path):
+    """A sweep too big to run unasked shows its time with the step search's runs counted
+    (resources.AUTO_STEP_RUNS runs of 1 ms steps a point), not as fixed 1 ms runs."""
+    from hhc.resources import AUTO_STEP_RUNS
+
+    path = tmp_path / "huge.toml"
+    path.write_text(
+        'name = "huge"\nscenario = "paper-blocks"\n'
+        '[[parameters]]\npath = "actuator.delay_s"\nstart = 0.0\nstop = 0.5\ncount = 1000\n'
+        '[[parameters]]\npath = "controller.kp_m_s_per_m"\nstart = 0.05\nstop = 0.3\ncount = 200\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "sweep", str(path), "--out", str(out))
+    assert_refused(code, err, "200,000 points of 3.3e+04 steps", "pass --yes", out=out)
+    code, _, err = run(capsys, "sweep", str(path), "--tol", "1e-4", "--out", str(out))
+    steps = f"{33_000 * AUTO_STEP_RUNS:.3g}"
+    assert_refused(code, err, f"200,000 points of {steps} steps", "pass --yes", out=out)

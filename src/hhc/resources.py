@@ -29,6 +29,7 @@ __all__ = [
     "MAX_SWEEP_POINTS",
     "SECONDS_PER_POINT",
     "SECONDS_PER_STEP",
+    "AUTO_STEP_RUNS",
     "check_steps",
     "check_terrain_samples",
     "check_sweep_size",
@@ -56,6 +57,10 @@ MAX_SWEEP_POINTS = 5_000_000
 #: slower; a tuned design adds its tuning to every point.
 SECONDS_PER_POINT = 0.03
 SECONDS_PER_STEP = 0.6e-6
+#: Runs' worth of 1 ms steps a ``dt_s = "auto"`` case costs (its step search: the runs down
+#: to dt/4, a geometric sum of about 8 runs at the step dt it finds, and the run), counted
+#: at 1 ms: an estimate for progress bars and sweep sizes (the step found may be larger).
+AUTO_STEP_RUNS = 9.0
 
 
 def human_seconds(seconds: float) -> str:

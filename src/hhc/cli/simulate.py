@@ -61,13 +61,14 @@ def simulate(
     spec, source = load_scenario(scenario, overrides)
     if out is not None:
         check_out_dir(out)  # before computing: writable, not a file, room
+    from hhc.resources import AUTO_STEP_RUNS, SECONDS_PER_STEP
+
     total_steps = sum(
-        s.duration_s / s.dt_s * (9.0 if s.dt_auto else 1.0)  # auto: about 9 runs at 1 ms
+        s.duration_s / s.dt_s * (AUTO_STEP_RUNS if s.dt_auto else 1.0)
         if s.experiment == "time" or s.sweep is None
         else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
     )
-    from hhc.resources import SECONDS_PER_STEP
 
     show = not json_out and total_steps * SECONDS_PER_STEP > 2.0  # a bar for runs over ~2 s
     with _progress(show) as progress:

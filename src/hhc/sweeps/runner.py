@@ -143,11 +143,12 @@ def plan_sweep(
             "expected a time experiment (the sweep reads the run's error metrics)"
         )
     fixed = _fixed(spec)
-    from hhc.resources import check_sweep_size
+    from hhc.resources import AUTO_STEP_RUNS, check_sweep_size
 
     try:
         _, base = scenario.case_spec(scenario_source, fixed, spec.case)
         steps = base.duration_s / base.dt_s if base.experiment == "time" else 0.0
+        steps *= AUTO_STEP_RUNS if base.dt_auto else 1.0  # the step search's runs
     except InputError:
         steps = 0.0  # the checks below name the bad key
     check_sweep_size(source, spec.n_points, steps, workers, confirmed)
