@@ -60,11 +60,29 @@ def test_bad_tol_is_one_line_exit_2_no_output(capsys, tmp_path, command, value, 
 
 
 @pytest.mark.parametrize("command", COMMANDS)
-@pytest.mark.parametrize("value", ["2", "abc", ""])
-def test_tol_out_of_range_or_not_a_number_is_refused(capsys, tmp_path, command, value):
+@pytest.mark.parametrize(
+    ("value", "named"),
+    [
+        ("2", f"--tol = 2.0: {RANGE}"),
+        ("abc", "Invalid value for '--tol' = 'abc': Input should be a valid number"),
+        ("", "Invalid value for '--tol' = '': Input should be a valid number"),
+    ],
+)
+def test_tol_out_of_range_or_not_a_number_is_refused(capsys, tmp_path, command, value, named):
     out = tmp_path / "out"
     code, _, err = run(capsys, *COMMANDS[command], "--tol", value, "--out", str(out))
-    assert_refused(code, err, "--tol", out=out)
+    assert_refused(code, err, named, out=out)
+
+
+def test_a_bad_option_value_is_named_as_typed(capsys):
+    """typer says what was expected; the one line also says what was given (the last of
+    repeated options, ``--opt=value`` too), for every option, not only --tol."""
+    code, _, err = run(capsys, "compare", "paper-blocks", "--robust-runs", "x")
+    assert_refused(code, err, "Invalid value for '--robust-runs' = 'x': Input should be")
+    code, _, err = run(capsys, "simulate", "paper-blocks", "--tol", "1", "--tol=1e-4x")
+    assert_refused(code, err, "'--tol' = '1e-4x'")
+    code, _, err = run(capsys, "sweep", "delay-v1", "--workers", "0")
+    assert_refused(code, err, "'--workers' = '0': Input should be greater than or equal to 1")
 
 
 def test_compare_tol_chooses_each_controllers_step(capsys, tmp_path):

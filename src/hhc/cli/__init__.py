@@ -60,6 +60,24 @@ def main(argv: list[str] | None = None) -> None:
         # typer's usage errors (bad option value, missing argument) carry exit code 2 and
         # format_message(); typer vendors click, so they are matched by shape, not by class
         if getattr(exc, "exit_code", None) == 2 and hasattr(exc, "format_message"):
-            print(f"hhc: error: {' '.join(exc.format_message().split())}", file=sys.stderr)
+            message = " ".join(exc.format_message().split())
+            print(f"hhc: error: {_with_value(message, exc, argv)}", file=sys.stderr)
             sys.exit(2)
         raise
+
+
+def _with_value(message: str, exc: Any, argv: list[str]) -> str:
+    """A bad option value's message with the value as typed (typer's says only what was
+    expected): ``Invalid value for '--tol' = 'abc': Input should be a valid number, ...``."""
+    opts = [o for o in getattr(getattr(exc, "param", None), "opts", []) if o.startswith("--")]
+    value = None
+    for i, token in enumerate(argv):  # the last one given wins, as when parsed
+        for opt in opts:
+            if token == opt and i + 1 < len(argv):
+                value = argv[i + 1]
+            elif token.startswith(opt + "="):
+                value = token[len(opt) + 1 :]
+    head = f"Invalid value for '{opts[0]}':" if opts else None
+    if value is None or head is None or not message.startswith(head) or repr(value) in message:
+        return message
+    return f"Invalid value for '{opts[0]}' = {value!r}:" + message[len(head) :]
