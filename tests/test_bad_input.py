@@ -280,3 +280,16 @@ def test_the_cli_reports_a_non_utf8_file_without_traceback(tmp_path):
     )
     assert_refused(res.returncode, res.stderr)
     assert f"byte 0xe9 at offset {len(b'm_h_kg = 5000.0 # caf')} (line 1)" in res.stderr
+
+
+def test_a_missing_key_is_named_as_missing(capsys, tmp_path):
+    """A required key left out: its name and "is missing", not the enclosing table's type
+    as if it were the key's value (was: key 'name' = dict)."""
+    sweep = tmp_path / "noname.toml"
+    sweep.write_text(
+        'scenario = "paper-blocks"\n[[parameters]]\npath = "actuator.delay_s"\nvalues = [0.1]\n',
+        encoding="utf-8",
+    )
+    code, _, err = run(capsys, "sweep", str(sweep), "--out", str(tmp_path / "out"))
+    assert_refused(code, err, "key 'name' is missing: expected a value", out=tmp_path / "out")
+    assert "= dict" not in err

@@ -58,7 +58,10 @@ def validation_message(err: ValidationError, source: str) -> str:
     if first["type"] == "extra_forbidden":
         return f"{source}: unknown key '{key}' (value {shown}); expected one of the documented keys"
     expected = _EXPECTED.get(first["type"], lambda c: first["msg"].lower())(first.get("ctx") or {})
-    return f"{source}: key '{key}' = {shown}: expected {expected}{_unit(loc[-1] if loc else '')}"
+    unit = _unit(loc[-1] if loc else "")
+    if first["type"] == "missing":  # its input is the enclosing table, not a value of the key
+        return f"{source}: key '{key}' is missing: expected {expected}{unit}"
+    return f"{source}: key '{key}' = {shown}: expected {expected}{unit}"
 
 
 _TAGS = {"flat", "blocks", "step", "ramp", "sine", "swept-sine", "iso8608", "csv"}
