@@ -15,11 +15,13 @@ from hhc.cli.common import (
     MachineOption,
     NoSpeedOption,
     RobustRunsOption,
+    TolOption,
     _controller_names,
     _print_json,
     _progress,
     console,
     machine_overrides,
+    tol_overrides,
 )
 
 
@@ -47,6 +49,7 @@ def compare(
         list[str] | None,
         typer.Option("--set", help="Override a scenario key: KEY=VALUE. Repeatable."),
     ] = None,
+    tol: TolOption = None,
     robust_runs: RobustRunsOption = 10,
     no_speed: NoSpeedOption = False,
     max_speed: Annotated[
@@ -71,12 +74,14 @@ def compare(
     from hhc.output import StagedOutput, check_out_dir, write_json
     from hhc.plotting.compare import write_compare_figures
     from hhc.scenarios import load_scenario, parse_override
+    from hhc.scenarios.describe import KM_H_PER_M_S
     from hhc.studies.compare import compare_controllers
     from hhc.studies.ground_speed import parse_budget
 
     overrides = {
         **machine_overrides(machine),
         **dict(parse_override(s) for s in (set_ or [])),
+        **tol_overrides(tol),
     }
     spec, source = load_scenario(scenario, overrides)
     names = _controller_names(controllers)
@@ -157,7 +162,7 @@ def compare(
             str(c["strikes"]),
             worst,
             (">= " if c["max_speed_capped"] else "") + num(c["max_speed_m_s"], ".2f"),
-            "-" if c["max_speed_m_s"] is None else f"{3.6 * c['max_speed_m_s']:.1f}",
+            "-" if c["max_speed_m_s"] is None else f"{KM_H_PER_M_S * c['max_speed_m_s']:.1f}",
         )
     console.print(table)
     plants = dict.fromkeys(c["plant_label"] for c in data["controllers"])

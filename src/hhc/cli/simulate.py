@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 from rich import box
 from rich.table import Table
@@ -13,10 +13,12 @@ from rich.table import Table
 from hhc.cli.common import (
     JsonOption,
     MachineOption,
+    TolOption,
     _print_json,
     _progress,
     console,
     machine_overrides,
+    tol_overrides,
 )
 
 
@@ -41,15 +43,7 @@ def simulate(
             file_okay=False,
         ),
     ] = None,
-    tol: Annotated[
-        float | None,
-        typer.Option(
-            "--tol",
-            help="Choose the step from a tolerance: the largest dt_s whose estimated max "
-            "error in h (m, against the continuous loop) is <= TOL, by step doubling; sets "
-            "dt_s = auto and tol_m = TOL (dt_s = auto alone: 1e-4 m).",
-        ),
-    ] = None,
+    tol: TolOption = None,
     machine: MachineOption = None,
     json_out: JsonOption = False,
 ) -> None:
@@ -62,18 +56,19 @@ def simulate(
     overrides = {
         **machine_overrides(machine),
         **dict(parse_override(s) for s in (set_ or [])),
-        **({} if tol is None else {"dt_s": "auto", "tol_m": tol}),
+        **tol_overrides(tol),
     }
     spec, source = load_scenario(scenario, overrides)
     if out is not None:
         check_out_dir(out)  # before computing: writable, not a file, room
+    from hhc.resources import AUTO_STEP_RUNS, SECONDS_PER_STEP
+
     total_steps = sum(
-        s.duration_s / s.dt_s * (9.0 if s.dt_auto else 1.0)  # auto: about 9 runs at 1 ms
+        s.duration_s / s.dt_s * (AUTO_STEP_RUNS if s.dt_auto else 1.0)
         if s.experiment == "time" or s.sweep is None
         else len(s.sweep.frequencies_hz) * 3e4
         for _, s in spec.case_specs(source, overrides)
     )
-    from hhc.resources import SECONDS_PER_STEP
 
     show = not json_out and total_steps * SECONDS_PER_STEP > 2.0  # a bar for runs over ~2 s
     with _progress(show) as progress:
@@ -141,7 +136,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
             table.add_row(
                 *(
                     "DIVERGED"
-                    if v is None or not np.isfinite(v)
+                    if v is None or not math.isfinite(v)
                     else f"{v:.3f}"
                     if i == 0
                     else f"{v:.2f}"
@@ -181,7 +176,7 @@ def _print_simulation_table(summary: dict[str, Any], spec) -> None:
         )
 
     def num(x: Any, scale: float, fmt: str) -> str:
-        return "-" if x is None or not np.isfinite(x) else format(scale * x, fmt)
+        return "-" if x is None or not math.isfinite(x) else format(scale * x, fmt)
 
     for c in summary["cases"]:
         at = c.get("diverged_at_s")

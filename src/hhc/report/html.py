@@ -126,9 +126,22 @@ def _mode_range_hz(limits: dict[str, Any]) -> str:
     return f"{min(wn):.1f}-{max(wn):.1f} Hz"
 
 
+def _step_words(experiments: list[dict[str, Any]]) -> str:
+    """The experiments' integration step as the runs used it: ``fixed 1 ms step``, or the
+    tolerance the steps were chosen for (``hhc report --tol``) and the fixed ones."""
+    cases = [c for e in experiments for c in e["cases"]]
+    fixed = sorted({c["dt_s"] for c in cases if c.get("step") is None})
+    tols = sorted({c["step"]["tol_m"] for c in cases if c.get("step") is not None})
+    fixed_words = " and ".join(f"{1000 * dt:g} ms" for dt in fixed)
+    if not tols:
+        return f"fixed {fixed_words} step"
+    chosen = f"step chosen for a max error in h of {' and '.join(f'{t:g}' for t in tols)} m"
+    return chosen + (f"; fixed {fixed_words} step in the sine sweeps" if fixed else "")
+
+
 def _experiments_section(experiments: list[dict[str, Any]], figures: dict[str, Path]) -> str:
     out = "<h2 id='experiments'>The paper's experiments and the three-case block test</h2>" + _p(
-        "Closed-loop simulations with the exact delay (fixed 1 ms step): the test bed's step response with "
+        f"Closed-loop simulations with the exact delay ({_step_words(experiments)}): the test bed's step response with "
         "P control and a dead zone (Fig. 7), the closed-loop Bode plot from sine sweeps (Fig. 9) and the "
         "block-tracking study of Section V (Figs. 13-15)."
     )
@@ -353,6 +366,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
             f"<h3>{html.escape(s['name'])}: {html.escape(s['scenario'])}, {html.escape(s['case'])}"
         )
         out += f", {html.escape(s['controller'])}</h3>" if s["controller"] else "</h3>"
+        dt_swept = "dt_s" in s["parameters"]  # then the parameter's column is the step
         rows = []
         for i, r in enumerate(s["rows"]):
             k = f"rows.{i}."
@@ -367,6 +381,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
                     _Cell(r["delay_margin_s"], k + "delay_margin_s", ".2f"),
                     _Cell(r["rms_error_m"], k + "rms_error_m", ".2f", 100),
                     _Cell(r["max_error_m"], k + "max_error_m", ".2f", 100),
+                    *([] if dt_swept else [_Cell(r["dt_s"], k + "dt_s", ".4g", 1000)]),
                 ]
             )
         out += _figure(
@@ -386,6 +401,7 @@ def _sweep_section(sweeps: list[dict[str, Any]], figures: dict[str, Path]) -> st
                 "DM (s)",
                 "RMS (cm)",
                 "max (cm)",
+                *([] if dt_swept else ["dt (ms)"]),
             ],
             rows,
         )
