@@ -596,48 +596,29 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     (continuous controller; NaN otherwise) and the tip's absolute vertical velocity of
     :func:`_tip_rate` (nonlinear plant, or continuous controller; NaN otherwise)."""
     x = y[:n]
-    if cont and P.kind == PLANT_NONLINEAR_RK4 and (P.nl[0] != 0.0 or not t0):
-        # the cylinder velocity is known before the controller's command (the valve's state,
-        # or the delayed command): one evaluation of the linkage gives the rates and the tip
-        nl = P.nl
-        valve = nl[0] != 0.0
+    # the cylinder velocity known before the controller's command (the valve's state, or
+    # the delayed command): one evaluation of the linkage gives the rates and the tip
+    nl_first = cont and P.kind == PLANT_NONLINEAR_RK4 and (P.nl[0] != 0.0 or not t0)
+    h = math.nan
+    h_abs = math.nan
+    rate = math.nan
+    d0 = d1 = d2 = d3 = d4 = 0.0
+    if nl_first:
         dt = R.dt
         zf = _lin_col(R.ground_w, 0, k, f)
         zr = _lin_col(R.ground_w, 1, k, f)
         zfd = _slope_col(R.ground_w, 0, k, dt)
         zrd = _slope_col(R.ground_w, 1, k, dt)
-        l_c_dot = x[0] if valve else u_p
-        d0, d1, d2, d3, d4, tip, tip_dot = velocity_rhs_tip_scalar(
-            x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, nl[7:]
+        l_c_dot = x[0] if P.nl[0] != 0.0 else u_p
+        d0, d1, d2, d3, d4, h_abs, rate = velocity_rhs_tip_scalar(
+            x[2], x[3], x[4], x[5], x[6], l_c_dot, zf, zfd, zr, zrd, P.nl[7:]
         )
-        h = tip - _lin(R.ground_h, k, f)
-        m = h if sens_cont else meas
-        v, _, _, _, dxi, dxf, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
-        if t0:
-            u_p = v
-        dy[n] = dxi
-        dy[n + 1] = dxf
-        if valve:
-            w = nl[1]
-            zeta = nl[2]
-            dy[0] = x[1]
-            dy[1] = w * w * (u_p - x[0]) - 2.0 * zeta * w * x[1]
-        else:
-            dy[0] = 0.0
-            dy[1] = 0.0
-        dy[2] = d0
-        dy[3] = d1
-        dy[4] = d2
-        dy[5] = d3
-        dy[6] = d4
-        return h, tip, tip_dot
-    h = math.nan
-    h_abs = math.nan
-    rate = math.nan
-    if cont:
+        h = h_abs - _lin(R.ground_h, k, f)
+    elif cont:
         h, h_abs = _height(P, R, k, f, x)
         if P.kind != PLANT_NONLINEAR_RK4:
             rate = _tip_rate(P, R, k, f, x, u_p)
+    if cont:  # one copy of the controller (each inlined copy costs compilation time)
         m = h if sens_cont else meas
         v, _, _, _, dxi, dxf, _, _ = _ctrl_cont(C, A, R, k, f, h, m, y[n], y[n + 1])
         if t0:
@@ -647,10 +628,31 @@ def _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
     else:
         dy[n] = 0.0
         dy[n + 1] = 0.0
-    r = _plant_rhs(P, R, k, f, x, u_p, dy[:n])
-    if P.kind == PLANT_NONLINEAR_RK4:
-        rate = r
+    if nl_first:
+        if P.nl[0] != 0.0:
+            w = P.nl[1]
+            dy[0] = x[1]
+            dy[1] = w * w * (u_p - x[0]) - 2.0 * P.nl[2] * w * x[1]
+        else:
+            dy[0] = 0.0
+            dy[1] = 0.0
+        dy[2] = d0
+        dy[3] = d1
+        dy[4] = d2
+        dy[5] = d3
+        dy[6] = d4
+    else:
+        r = _plant_rhs(P, R, k, f, x, u_p, dy[:n])
+        if P.kind == PLANT_NONLINEAR_RK4:
+            rate = r
     return h, h_abs, rate
+
+
+@njit(cache=True, error_model="numpy", **_NO_REFCOUNT)
+def _deriv_called(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy):
+    """:func:`_deriv` compiled once as a function, for the loop's less frequent call sites
+    (each inlined copy of the dynamics costs the loop seconds of compilation)."""
+    return _deriv(P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_p, t0, dy)
 
 
 @njit(cache=True, error_model="numpy")
@@ -994,17 +996,26 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
                     for i in range(n):
                         y[i] = xn[i] if abs(xn[i]) > _TINY else 0.0
                 else:
-                    if not k1_ok:
-                        _deriv(P, C, A, R, k, fa, y, n, cont, meas, sens_cont, u1, t0, k1)
-                    for i in range(ny):
-                        tmp[i] = y[i] + 0.5 * hs * k1[i]
-                    _deriv(P, C, A, R, k, fm, tmp, n, cont, meas, sens_cont, um, t0, k2)
-                    for i in range(ny):
-                        tmp[i] = y[i] + 0.5 * hs * k2[i]
-                    _deriv(P, C, A, R, k, fm, tmp, n, cont, meas, sens_cont, um, t0, k3)
-                    for i in range(ny):
-                        tmp[i] = y[i] + hs * k3[i]
-                    _deriv(P, C, A, R, k, fb, tmp, n, cont, meas, sens_cont, u4, t0, k4)
+                    # the four stages through one call site of the inlined dynamics (four
+                    # copies of it made the loop's compilation twice as long)
+                    for st in range(4):
+                        if st == 0:
+                            if k1_ok:
+                                continue
+                            for i in range(ny):
+                                tmp[i] = y[i]
+                            fs = fa
+                            us = u1
+                        else:
+                            c_st = 1.0 if st == 3 else 0.5
+                            prev = work[st]
+                            for i in range(ny):
+                                tmp[i] = y[i] + c_st * hs * prev[i]
+                            fs = fb if st == 3 else fm
+                            us = u4 if st == 3 else um
+                        _deriv(
+                            P, C, A, R, k, fs, tmp, n, cont, meas, sens_cont, us, t0, work[st + 1]
+                        )
                     h6 = hs / 6.0
                     for i in range(ny):
                         yi = y[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -1059,10 +1070,15 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
         v_m = 0.0
         dv_m = 0.0
         v_l0 = 0.0
+        if cont and T > 0.0:
+            # the command's left side, on the reading before a sensor sample at this
+            # instant (the tip's rate enters only with the exact sensor: node_first)
+            tip_l = tip_r
+            if node_first and u_left != u_right:
+                tip_l = _tip_rate(P, R, k, f, x, u_left)
+            v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, sens_cont, tip_l, True)
         if not sens_cont and abs(tc - i_s * Ps) <= eps:
-            if cont and T > 0.0:  # the left side, on the reading before this sample
-                v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, False, 0.0, True)
-            elif cont and grid:  # no delay: the command acting just before this sample
+            if cont and T == 0.0 and grid:  # no delay: the command acting just before this sample
                 v_l0 = _ctrl_cont(C, A, R, k, f, h, meas, y[n], y[n + 1])[0]
             meas = _sense(h, R.noise[i_s], first_s, meas, A.sensor_a)
             if two_in:
@@ -1073,15 +1089,10 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
         if cont:
             if T > 0.0:
                 if not node_first:  # (after the sensor sample: the controller reads it)
-                    _, _, tip_r = _deriv(
+                    _, _, tip_r = _deriv_called(
                         P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_right, t0, k1
                     )
                     k1_ok = True
-                if not sensed:
-                    tip_l = tip_r
-                    if sens_cont and u_left != u_right:
-                        tip_l = _tip_rate(P, R, k, f, x, u_left)
-                    v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, sens_cont, tip_l, True)
                 v_p, dv_p, current = _cmd_rate(
                     C, A, R, k, f, y, n, h, meas, sens_cont, tip_r, False
                 )
@@ -1171,7 +1182,7 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
             # step's first stage), the same stage for a sampled one
             if not (cont and T > 0.0):
                 if nonlin:
-                    _, _, tip_r = _deriv(
+                    _, _, tip_r = _deriv_called(
                         P, C, A, R, k, f, y, n, cont, meas, sens_cont, u_now, t0, k1
                     )
                     k1_ok = True
