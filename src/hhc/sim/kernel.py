@@ -1246,6 +1246,10 @@ def dense_output(t, dt, y, dy_right, dy_left, out):
             out[i] = y[0]
             continue
         pos = min(ti / dt, n - 1.0)
+        kr = round(pos)
+        if abs(pos - kr) <= 1e-9:  # a sample (t / dt need not round to an integer)
+            out[i] = y[int(kr)]
+            continue
         k = min(int(pos), n - 2)
         s = pos - k
         s2 = s * s
