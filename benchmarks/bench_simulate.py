@@ -19,7 +19,8 @@ b. The nonlinear loop: multibody model (Eqs. 1-16) from the 0.2 m equilibrium, E
    Baselines: ``input_output_response`` with the multibody right-hand side in Python
    (the kernel's ``py_func``) and compiled; ``solve_ivp`` method of steps.
 c. 1000 runs of (b)'s loop over seeded ISO 8608 class C terrain (2 m/s, the tires on the
-   terrain too), at (b)'s step for 1e-4 m, in one compiled batch call (numba prange).
+   terrain too), in one compiled batch call (numba prange), at the step ``dt_s = "auto"``
+   picks for 1e-4 m on run 0's terrain (rough terrain needs a finer step than (b)'s ramp).
 
 hhc times are medians after a warm-up run (numba compilation excluded) and include
 building the loop. Usage: ``python benchmarks/bench_simulate.py [--quick]`` (``--quick``:
@@ -46,12 +47,14 @@ from hhc.models import multibody as mb
 from hhc.params.machine import MachineParams
 from hhc.sim import (
     ActuatorConfig,
+    AutoStep,
     ControllerConfig,
     NonlinearPlant,
     StepConfig,
     numba_threads,
     prepare,
     published,
+    simulate,
 )
 from hhc.sim.reference import ReferenceLoop, reference_response, reference_response_nonlinear
 from hhc.terrain import TrapezoidBlocks, Travel, iso8608_profile
@@ -376,13 +379,22 @@ def case_b(repeats: int, duration_s: float, tols: tuple[float, ...]) -> dict:
 
 
 # --- case c --------------------------------------------------------------------------------
-def case_c(n_runs: int, duration_s: float, dt_s: float) -> dict:
+def case_c(n_runs: int, duration_s: float) -> dict:
     travel = Travel.from_machine(MACHINE, SPEED_M_S)
     length = SPEED_M_S * duration_s + 10.0
     t0 = time.perf_counter()
     terrains = [iso8608_profile("C", length, seed=i) for i in range(n_runs)]
     terrain_s = time.perf_counter() - t0
     plant = NonlinearPlant(MACHINE)
+    choice = simulate(
+        plant,
+        ControllerConfig.pi(KP, KI),
+        B_ACT,
+        step=AutoStep(duration_s, tol_m=TOLS_M[0]),
+        terrain=terrains[0],
+        travel=travel,
+    ).step_choice
+    dt_s = choice.dt_s
     loop = prepare(
         plant,
         ControllerConfig.pi(KP, KI),
@@ -399,6 +411,7 @@ def case_c(n_runs: int, duration_s: float, dt_s: float) -> dict:
         "us_per_step": batch_s / (n_runs * round(duration_s / dt_s)) * 1e6,  # wall, all threads
         "n_runs": n_runs,
         "dt_s": dt_s,
+        "dt_error_estimate_m": choice.error_estimate_m,
         "batch_s": batch_s,
         "terrain_generation_s": terrain_s,
         "diverged_runs": int(batch.diverged.sum()),
@@ -459,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "a": a,
         "b": b,
-        "c": case_c(100 if args.quick else 1000, duration, b["hhc_dt_s"]),
+        "c": case_c(100 if args.quick else 1000, duration),
         "startup": startup(),
         "settings": {"duration_s": duration, "delay_s": DELAY_S, "kp": KP, "ki": KI},
         "machine": machine(),
