@@ -399,7 +399,7 @@ def test_benchmark_script_runs_a_tiny_version():
     spec.loader.exec_module(bench)
     a = bench.case_a(1, 2.0, (1e-4,))
     b = bench.case_b(1, 2.0, (1e-4,))
-    c = bench.case_c(2, 0.5, 0.01)
+    c = bench.case_c(2, 0.5)
     for case in (a, b):
         assert {
             "hhc_s",
