@@ -49,6 +49,16 @@ CHANGED_BY_DESIGN: dict[tuple[str, str], tuple[float, str]] = {
     ("compare blocks robust", r"^compare blocks robust\[\d+\]" + _LOOP): (0.05, _WHY),
     ("compare blocks speed", r"^compare blocks speed\[\d+\]" + _LOOP): (0.05, _WHY),
     ("sweep delay-v1", r"\.rows\[\d+\]" + _LOOP): (0.05, _WHY),
+    # The valve of Eq. (22) is stepped exactly over the command between history nodes,
+    # where RK4 stepped it at 1 ms (relative error ~1e-12 of the gain): the sine sweep's
+    # gain moved by 7e-14 dB, which is 3e-10 of this difference of two nearly equal gains.
+    **{
+        (f"simulate paper-bode-{v}", r"\.max_gain_error_db$"): (
+            1e-9,
+            "the valve stepped exactly (7e-14 dB of gain)",
+        )
+        for v in ("v1", "v2")
+    },
 }
 
 
