@@ -44,21 +44,21 @@ ABS = 1e-15
 #: refined grid, the actuator path of the case): they move by at most a few per cent.
 _LOOP = r"\.(bandwidth_hz|bandwidth_3db_hz|ms|delay_margin_s)$"
 _WHY = "loop figures from the exact-delay analysis instead of a grid"
+_VALVE = "the valve stepped exactly instead of by RK4 at 1 ms"
 CHANGED_BY_DESIGN: dict[tuple[str, str], tuple[float, str]] = {
     ("limits controllers", r"\.designs\[\d+\]" + _LOOP): (0.05, _WHY),
     ("compare blocks robust", r"^compare blocks robust\[\d+\]" + _LOOP): (0.05, _WHY),
     ("compare blocks speed", r"^compare blocks speed\[\d+\]" + _LOOP): (0.05, _WHY),
     ("sweep delay-v1", r"\.rows\[\d+\]" + _LOOP): (0.05, _WHY),
     # The valve of Eq. (22) is stepped exactly over the command between history nodes,
-    # where RK4 stepped it at 1 ms (relative error ~1e-12 of the gain): the sine sweep's
-    # gain moved by 7e-14 dB, which is 3e-10 of this difference of two nearly equal gains.
-    **{
-        (f"simulate paper-bode-{v}", r"\.max_gain_error_db$"): (
-            1e-9,
-            "the valve stepped exactly (7e-14 dB of gain)",
-        )
-        for v in ("v1", "v2")
-    },
+    # where RK4 stepped it at 1 ms (its error there ~1e-9 of the valve's response): the
+    # sine sweep's gain moved by 7e-14 dB (3e-10 of this difference of two nearly equal
+    # gains), the robustness study's errors (perturbed valves) by at most 1.0e-9.
+    **{(f"simulate paper-bode-{v}", r"\.max_gain_error_db$"): (1e-9, _VALVE) for v in ("v1", "v2")},
+    ("compare blocks robust", r"\.(worst_rms_error_m|robustness\.\w+\.(median|worst))$"): (
+        1e-8,
+        _VALVE,
+    ),
 }
 
 
