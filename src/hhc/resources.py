@@ -52,11 +52,11 @@ CONFIRM_SWEEP_POINTS = 100_000
 MAX_SWEEP_POINTS = 5_000_000
 #: Time of one sweep point besides its integration steps (design, loop analysis), s, and of
 #: one integration step, s; measured on this project's 2-core machine with the PI of
-#: Eq. (30): 0.03 s a point; a step 0.23 us on Eq. (20) and 0.6 us on the nonlinear model
-#: with the valve (``benchmarks/bench_simulate.py``, ``hhc_us_per_step``), so 0.6 us, the
-#: slower; a tuned design adds its tuning to every point.
+#: Eq. (30): 0.03 s a point; a step 0.23 us on Eq. (20) and 0.45 us on the nonlinear model
+#: with the valve, limits and dead band over ISO class C terrain at 1 ms (60 s runs, the
+#: median of 5), so 0.45 us, the slower; a tuned design adds its tuning to every point.
 SECONDS_PER_POINT = 0.03
-SECONDS_PER_STEP = 0.6e-6
+SECONDS_PER_STEP = 0.45e-6
 #: Runs' worth of 1 ms steps a ``dt_s = "auto"`` case costs (its step search: the runs down
 #: to dt/4, a geometric sum of about 8 runs at the step dt it finds, and the run), counted
 #: at 1 ms: an estimate for progress bars and sweep sizes (the step found may be larger).
