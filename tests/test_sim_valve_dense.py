@@ -153,6 +153,43 @@ def test_valve_with_a_delay_off_the_grid():
     assert dev[0.005] <= 1e-9, dev
 
 
+def test_linear_plant_valve_folded_too():
+    """Eq. (20) with the valve and a continuous PI: the valve runs through the delay history
+    for the linear plant too (not as two states of A), so a 100 ms step is stable and within
+    1e-4 m of the continuous loop, and 5 ms within 1e-9 m; with a sampled controller the
+    valve stays in A (two more states)."""
+    plant = published()
+    act = ActuatorConfig(delay_s=paper.DELAY_S, valve=True)
+    grid = np.arange(int(round(SPAN_S / EVERY_S)) + 1) * EVERY_S
+
+    def ref(t):
+        return 0.1 * np.clip(np.asarray(t) - 1.0, 0.0, 1.0)
+
+    _, h = reference_response(
+        plant.a,
+        plant.b,
+        plant.c,
+        ReferenceLoop.with_actuator(act, kp=paper.EQ30_KP, ki=paper.EQ30_KI),
+        SPAN_S,
+        lambda s: float(ref(s)),
+        t_eval=grid,
+        corners_s=(1.0, 2.0),
+    )
+
+    def loop(dt_s, period_s=None):
+        return prepare(
+            plant,
+            ControllerConfig.pi(paper.EQ30_KP, paper.EQ30_KI, period_s=period_s),
+            act,
+            step=StepConfig(duration_s=SPAN_S, dt_s=dt_s),
+        )
+
+    coarse, fine = (loop(dt).run(reference_m=ref) for dt in (0.1, 0.005))
+    assert not coarse.diverged and np.max(np.abs(coarse.h_at(grid) - h)) <= 1e-4
+    assert np.max(np.abs(fine.h_at(grid) - h)) <= 1e-9
+    assert len(loop(0.1, period_s=0.1).x0) == len(loop(0.1).x0) + 2
+
+
 # --- dense output on Eq. (20) ------------------------------------------------------------
 #: On the grids below (0.1 s and finer), as are the block corners: an image of a corner
 #: between two samples is a break the integrator steps to but the interpolant spans, and

@@ -495,7 +495,10 @@ def prepare(
             kernel.PLANT_NONLINEAR_RK4, e0, z0, e0, e0, z0, e0, z0, z0, 0.0, z0, 0.0, z0, pp
         )
     else:
-        sys = actuated(plant, valve_omega, actuator.valve_damping)
+        # a continuous controller with a delay: the kernel runs the valve through the delay
+        # history (valve and delay commute), so the plant is built without its states
+        fold = valve_omega is not None and period == 0.0 and delay > 0.0
+        sys = actuated(plant, None if fold else valve_omega, actuator.valve_damping)
         if step.plant_kind == PLANT_LINEAR_ZOH and period > 0.0:
             ad, bd, ed = discretize(sys, dt)
         else:
@@ -522,7 +525,10 @@ def prepare(
             c(c_h @ sys.a),
             float(c_h @ sys.b[:, 0]),
             c(c_h @ sys.e),
-            np.zeros(0),
+            # the folded valve: [on, omega rad/s, damping], as the nonlinear plant's head
+            np.array([1.0, float(valve_omega), float(actuator.valve_damping)])
+            if fold and valve_omega is not None
+            else np.zeros(0),
         )
         x0 = (0.0,) * sys.n_states
     packed = controller.packed()

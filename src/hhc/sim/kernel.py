@@ -117,8 +117,10 @@ class PlantRec(NamedTuple):
     Linear kinds: dx/dt = A x + B u + E w, h_abs = c_h x, actual cylinder velocity
     c_v x + d_v u, d/dt h_abs = c_hd x + d_hd u + e_hd w; ``ad_t``, ``bd``, ``ed_t`` the
     exact ZOH matrices of one step dt (transposed Ad, Ed), used on held full steps of a
-    sampled controller (empty otherwise: never read). Nonlinear kind: ``nl`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi, *multibody
-    parameters] (:func:`hhc.sim.plant.pack_nonlinear`); the matrices are empty.
+    sampled controller (empty otherwise: never read); ``nl`` empty, or [1, omega, zeta]:
+    the valve of Eq. (22), not in A, run through the delay history (a continuous controller
+    with a delay only). Nonlinear kind: ``nl`` = [valve, omega, zeta, a, b, l_c_lo, l_c_hi,
+    *multibody parameters] (:func:`hhc.sim.plant.pack_nonlinear`); the matrices are empty.
     """
 
     kind: int
@@ -676,7 +678,9 @@ def run_loop(P, C, A, R, out):
     ny = n + 2
     cap = _history_capacity(R.dt, A.delay, A.sensor_period, C.period)
     n_c = int(C.lti[0]) if C.kind == 3 else 0
-    vfold = P.kind == PLANT_NONLINEAR_RK4 and P.nl[0] != 0.0 and C.period == 0.0 and A.delay > 0.0
+    vfold = P.nl.shape[0] >= 3 and P.nl[0] != 0.0 and C.period == 0.0 and A.delay > 0.0
+    if P.kind != PLANT_NONLINEAR_RK4 and P.nl.shape[0] >= 3 and P.nl[0] != 0.0 and not vfold:
+        raise ValueError("hhc kernel: a linear plant's valve is folded only with a delay")
     P_run = P
     if vfold:
         # the valve is linear and follows the delay: the two commute, so the valve filters
@@ -831,7 +835,7 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
     the lti controller's state and scratch.
 
     ``vfold``: the valve of Eq. (22) is folded into the history (continuous controller,
-    delay > 0, nonlinear plant; ``P`` then has its valve flag off): the history holds the
+    delay > 0; ``P`` then has its valve flag off): the history holds the
     valve's output q (the cylinder velocity, and q'), advanced exactly from node to node
     over the cubic Hermite command (:func:`_valve_coef`: ``coef[i]`` for the interval
     ``coef_h[i]`` s, [0] a whole step dt, the others a cache of shorter ones, which repeat:
