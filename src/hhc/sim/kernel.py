@@ -1076,10 +1076,11 @@ def _loop(P, C, A, R, out, vfold, coef, coef_h, vwork, work, xn, hist, hgen, ptr
         v_l0 = 0.0
         if cont and T > 0.0:
             # the command's left side, on the reading before a sensor sample at this
-            # instant (the tip's rate enters only with the exact sensor: node_first)
-            tip_l = tip_r
-            if node_first and u_left != u_right:
-                tip_l = _tip_rate(P, R, k, f, x, u_left)
+            # instant (the tip's rate enters only with the exact sensor: node_first; a
+            # sampled sensor's command does not read it, and tip_r is not yet known there)
+            tip_l = 0.0
+            if node_first:
+                tip_l = tip_r if u_left == u_right else _tip_rate(P, R, k, f, x, u_left)
             v_m, dv_m, _ = _cmd_rate(C, A, R, k, f, y, n, h, meas, sens_cont, tip_l, True)
         if not sens_cont and abs(tc - i_s * Ps) <= eps:
             if cont and T == 0.0 and grid:  # no delay: the command acting just before this sample
